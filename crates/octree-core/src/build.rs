@@ -1,0 +1,387 @@
+//! The builder: from a [`Solid`] to a volume or shell [`Tree`].
+//!
+//! It recurses only into boundary cells, so work and memory grow with the
+//! surface, never with the volume. Nodes are written straight into
+//! per-level lists in depth-first order, which within one level is exactly
+//! breadth-first order; concatenating the levels gives the final layout with
+//! no pointer tree in between.
+//!
+//! Not here: concrete sources beyond the two exact test solids (see `solid`
+//! and the scene crate).
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::channel::{ChannelSpec, Channels, Colours, Normals};
+use crate::error::{Error, ErrorKind};
+use crate::frame::{Aabb, CellBox, Frame, MAX_DEPTH};
+use crate::node::{Masks, NodeKind};
+use crate::tree::{Form, Root, Tree};
+
+/// How a solid sees a closed cell box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    /// The box does not meet the solid's interior.
+    Outside,
+    /// The closed box lies strictly inside the solid: it does not touch the
+    /// surface.
+    Inside,
+    /// Anything else, or not known: the builder subdivides.
+    Boundary,
+}
+
+/// Attributes of the surface inside a boundary cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    /// Outward unit normal.
+    pub normal: [f32; 3],
+    /// Colour.
+    pub colour: [u8; 3],
+}
+
+/// Anything that can classify a box conservatively and describe its surface.
+///
+/// Contract: `classify` may answer `Boundary` when unsure, but `Outside` and
+/// `Inside` must be true; and it must be monotone (a box inside an `Outside`
+/// box is `Outside`, inside an `Inside` box is `Inside`).
+pub trait Solid: Sync {
+    /// World bounds of the solid (used to fit the frame).
+    fn bounds(&self) -> Aabb;
+    /// Classify a closed world box.
+    fn classify(&self, b: &Aabb) -> Class;
+    /// Normal and colour of the surface in a boundary box.
+    fn surface(&self, b: &Aabb) -> Surface;
+    /// A local depth limit below the build depth (for scenes that mix
+    /// depths, such as terrain and buildings); `None` keeps the build depth.
+    fn depth_limit(&self, _b: &Aabb) -> Option<u8> {
+        None
+    }
+}
+
+/// What to build.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildOptions {
+    /// Depth limit, at most [`MAX_DEPTH`].
+    pub depth: u8,
+    /// Volume or shell.
+    pub form: Form,
+    /// Which channels to build.
+    pub channels: ChannelSpec,
+    /// The frame; `None` fits the solid's bounds with `margin`.
+    pub frame: Option<Frame>,
+    /// Padding, as a fraction of the largest extent, when fitting the frame.
+    pub margin: f64,
+    /// Worker threads (1 = serial). The tree is bit-identical for any count.
+    pub threads: usize,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            depth: 8,
+            form: Form::Shell,
+            channels: ChannelSpec::default(),
+            frame: None,
+            margin: 0.01,
+            threads: 1,
+        }
+    }
+}
+
+/// Progress of a build: `done` of `total` units of work.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Progress {
+    /// Units finished.
+    pub done: u64,
+    /// All units.
+    pub total: u64,
+}
+
+/// Depth whose cells are the units of progress.
+const PROGRESS_DEPTH: u8 = 3;
+
+/// Build a tree from `solid`. `progress` is called (from any worker thread)
+/// as work completes.
+///
+/// # Errors
+/// `ErrorKind::Options` for a depth above [`MAX_DEPTH`], zero threads or a
+/// solid whose bounds cannot be fitted.
+pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress) + Sync)) -> Result<Tree, Error> {
+    if opts.depth > MAX_DEPTH {
+        return Err(Error::new(ErrorKind::Options(format!(
+            "depth {} exceeds the maximum {MAX_DEPTH}",
+            opts.depth
+        ))));
+    }
+    if opts.threads == 0 {
+        return Err(Error::new(ErrorKind::Options("threads must be at least 1".into())));
+    }
+    let frame = match opts.frame {
+        Some(f) => f,
+        None => Frame::fit(&solid.bounds(), opts.margin).ok_or_else(|| {
+            Error::new(ErrorKind::Options(format!("solid bounds {:?} cannot be fitted", solid.bounds())))
+        })?,
+    };
+    let b = Builder {
+        solid,
+        frame,
+        depth: opts.depth,
+        shell: opts.form == Form::Shell,
+        spec: opts.channels,
+        done: AtomicU64::new(0),
+        total: 8u64.pow(PROGRESS_DEPTH.min(opts.depth) as u32),
+        progress,
+    };
+    let root = CellBox::ROOT;
+    // The root is classified here; its eight children are the parallel units.
+    let res = match b.classify(root) {
+        Class::Outside => Res::Empty,
+        Class::Inside => Res::Full,
+        Class::Boundary if b.is_limit(root) => Res::Surface(b.sample(root)),
+        Class::Boundary => {
+            let subs = b.children_parallel(root, opts.threads);
+            let mut levels = Levels::default();
+            let results: Vec<Res> = subs
+                .into_iter()
+                .map(|(r, l)| {
+                    levels.append_shifted(l, 1);
+                    r
+                })
+                .collect();
+            let mut arr = [Res::Empty; 8];
+            arr.copy_from_slice(&results);
+            let r = b.finish_node(root, arr, &mut levels, 0);
+            return b.into_tree(r, levels);
+        }
+    };
+    b.report(0);
+    b.into_tree(res, Levels::default())
+}
+
+/// The outcome of building one cell.
+#[derive(Clone, Copy, Debug)]
+enum Res {
+    Empty,
+    Full,
+    Surface(LeafRec),
+    /// An intermediate node, already written to the level lists.
+    Node,
+}
+
+/// Attributes gathered for one leaf while building.
+#[derive(Clone, Copy, Debug, Default)]
+struct LeafRec {
+    normal: [f32; 3],
+    colour: [u8; 3],
+}
+
+/// Per relative level: the masks of its nodes and the leaf records of the
+/// leaf children of its nodes, both in depth-first (= breadth-first) order.
+#[derive(Default)]
+struct Levels {
+    masks: Vec<Vec<Masks>>,
+    leaves: Vec<Vec<LeafRec>>,
+}
+
+impl Levels {
+    fn level(&mut self, rel: usize) {
+        while self.masks.len() <= rel {
+            self.masks.push(Vec::new());
+            self.leaves.push(Vec::new());
+        }
+    }
+
+    fn append_shifted(&mut self, other: Levels, shift: usize) {
+        for (i, (m, l)) in other.masks.into_iter().zip(other.leaves).enumerate() {
+            self.level(i + shift);
+            self.masks[i + shift].extend(m);
+            self.leaves[i + shift].extend(l);
+        }
+    }
+}
+
+struct Builder<'a> {
+    solid: &'a dyn Solid,
+    frame: Frame,
+    depth: u8,
+    shell: bool,
+    spec: ChannelSpec,
+    done: AtomicU64,
+    total: u64,
+    progress: &'a (dyn Fn(Progress) + Sync),
+}
+
+impl Builder<'_> {
+    fn classify(&self, cell: CellBox) -> Class {
+        self.solid.classify(&self.frame.cell_to_world(&cell))
+    }
+
+    fn is_limit(&self, cell: CellBox) -> bool {
+        if cell.depth() >= self.depth {
+            return true;
+        }
+        match self.solid.depth_limit(&self.frame.cell_to_world(&cell)) {
+            Some(d) => cell.depth() >= d,
+            None => false,
+        }
+    }
+
+    fn sample(&self, cell: CellBox) -> LeafRec {
+        if self.spec.normal.is_none() && self.spec.colour.is_none() {
+            return LeafRec::default();
+        }
+        let s = self.solid.surface(&self.frame.cell_to_world(&cell));
+        LeafRec { normal: s.normal, colour: s.colour }
+    }
+
+    /// Count progress for a cell that is finished at `depth`.
+    fn report(&self, depth: u8) {
+        let below = PROGRESS_DEPTH.min(self.depth);
+        if depth > below {
+            return;
+        }
+        let units = 8u64.pow((below - depth) as u32);
+        let done = self.done.fetch_add(units, Ordering::Relaxed) + units;
+        (self.progress)(Progress { done: done.min(self.total), total: self.total });
+    }
+
+    /// Build the eight children of `cell`, each into its own levels, on up to
+    /// `threads` threads. Results come back in child order.
+    fn children_parallel(&self, cell: CellBox, threads: usize) -> Vec<(Res, Levels)> {
+        let threads = threads.clamp(1, 8);
+        if threads == 1 {
+            return (0..8u8)
+                .map(|c| {
+                    let mut l = Levels::default();
+                    let r = self.rec(cell.child(c), &mut l, 0);
+                    (r, l)
+                })
+                .collect();
+        }
+        let slots: Vec<Mutex<Option<(Res, Levels)>>> = (0..8).map(|_| Mutex::new(None)).collect();
+        let next = AtomicU64::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..threads {
+                s.spawn(|| {
+                    loop {
+                        let c = next.fetch_add(1, Ordering::Relaxed);
+                        if c >= 8 {
+                            break;
+                        }
+                        let mut l = Levels::default();
+                        let r = self.rec(cell.child(c as u8), &mut l, 0);
+                        *slots[c as usize].lock().expect("no worker panics while holding a slot") = Some((r, l));
+                    }
+                });
+            }
+        });
+        slots
+            .into_iter()
+            .map(|m| m.into_inner().expect("no worker panicked").expect("every child was built"))
+            .collect()
+    }
+
+    /// Build `cell` (at relative level `rel` of `out`).
+    fn rec(&self, cell: CellBox, out: &mut Levels, rel: usize) -> Res {
+        let mut recursed = false;
+        let res = match self.classify(cell) {
+            Class::Outside => Res::Empty,
+            Class::Inside => Res::Full,
+            Class::Boundary if self.is_limit(cell) => Res::Surface(self.sample(cell)),
+            Class::Boundary => {
+                recursed = true;
+                let mut kids = [Res::Empty; 8];
+                for (c, k) in kids.iter_mut().enumerate() {
+                    *k = self.rec(cell.child(c as u8), out, rel + 1);
+                }
+                self.finish_node(cell, kids, out, rel)
+            }
+        };
+        // A cell that recursed was already counted through its descendants,
+        // except at the progress depth itself.
+        if !recursed || cell.depth() == PROGRESS_DEPTH.min(self.depth) {
+            self.report(cell.depth());
+        }
+        res
+    }
+
+    /// Turn the results of a cell's eight children into a node (written to
+    /// `out` at `rel`), or collapse them.
+    fn finish_node(&self, cell: CellBox, kids: [Res; 8], out: &mut Levels, rel: usize) -> Res {
+        if kids.iter().all(|k| matches!(k, Res::Full)) {
+            return Res::Full;
+        }
+        let mut m = Masks::default();
+        let mut recs = [LeafRec::default(); 8];
+        let mut n_recs = 0;
+        for (c, k) in kids.iter().enumerate() {
+            let bit = 1u8 << c;
+            let child = cell.child(c as u8);
+            let leaf = match *k {
+                Res::Empty => None,
+                Res::Node => {
+                    m.child |= bit;
+                    None
+                }
+                Res::Surface(r) => Some((NodeKind::BoundaryVoxel, r)),
+                Res::Full => self.full_leaf(child),
+            };
+            if let Some((kind, r)) = leaf {
+                m.child |= bit;
+                m.leaf |= bit;
+                if kind.is_boundary() {
+                    m.boundary |= bit;
+                }
+                if matches!(kind, NodeKind::InteriorTerm | NodeKind::BoundaryTerm) {
+                    m.term |= bit;
+                }
+                recs[n_recs] = r;
+                n_recs += 1;
+            }
+        }
+        if m.child == 0 {
+            return Res::Empty;
+        }
+        out.level(rel);
+        out.masks[rel].push(m);
+        out.leaves[rel].extend_from_slice(&recs[..n_recs]);
+        Res::Node
+    }
+
+    /// The kind and attributes of a full cell that stays a leaf; `None` when
+    /// the shell drops it.
+    fn full_leaf(&self, cell: CellBox) -> Option<(NodeKind, LeafRec)> {
+        if let Some(n) = cell.root_face_normal() {
+            let mut r = self.sample(cell);
+            r.normal = n;
+            return Some((NodeKind::BoundaryTerm, r));
+        }
+        if self.shell {
+            return None;
+        }
+        let kind = if self.is_limit(cell) { NodeKind::InteriorVoxel } else { NodeKind::InteriorTerm };
+        Some((kind, LeafRec::default()))
+    }
+
+    fn into_tree(&self, res: Res, levels: Levels) -> Result<Tree, Error> {
+        let form = if self.shell { Form::Shell } else { Form::Volume };
+        let (root, leaves): (Root, Vec<LeafRec>) = match res {
+            Res::Empty => (Root::Empty, Vec::new()),
+            Res::Surface(r) => (Root::Leaf(NodeKind::BoundaryVoxel), vec![r]),
+            Res::Full => {
+                let (kind, r) = self.full_leaf(CellBox::ROOT).expect("the root touches the root faces");
+                (Root::Leaf(kind), vec![r])
+            }
+            Res::Node => (Root::Node, levels.leaves.iter().flatten().copied().collect()),
+        };
+        let masks: Vec<Masks> = levels.masks.into_iter().flatten().collect();
+        let normals: Vec<[f32; 3]> = leaves.iter().map(|r| r.normal).collect();
+        let colours: Vec<[u8; 3]> = leaves.iter().map(|r| r.colour).collect();
+        let channels = Channels {
+            normal: self.spec.normal.map(|e| Normals::encode(e, &normals)),
+            colour: self.spec.colour.map(|e| Colours::encode(e, &colours)),
+            diffuse: self.spec.diffuse.then(|| vec![0; leaves.len()]),
+        };
+        Tree::from_bfs(form, self.depth, self.frame, root, &masks, channels)
+    }
+}

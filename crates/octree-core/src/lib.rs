@@ -1,0 +1,35 @@
+//! # octree-core
+//!
+//! The foundation of Octant: voxel octrees in the paper's 2^14 integer cube,
+//! in two forms, *volume* (every node kind, for boolean operations) and
+//! *shell* (boundary leaves only, for rendering), with attribute channels
+//! built only when a scene asks for them, a builder from any [`Solid`], and
+//! the checked, compressed `.oct` file format.
+//!
+//! Conventions (DESIGN.md section 2): the root is `[0, 2^14)^3`; a cell at
+//! depth `d` has edge `2^(14 - d)` and is half-open on every axis; child
+//! index = `x<<2 | y<<1 | z`. "Depth" counts down from the root (0 = root);
+//! the crate never uses the word "level" for anything else.
+//!
+//! What this crate must never do: trace rays, shade, spawn a thread pool or
+//! know about pixels; depend on any other Octant crate; panic on bad bytes
+//! (every fault in a file is a typed [`Error`]).
+
+#![forbid(unsafe_code)]
+
+pub mod build;
+pub mod channel;
+pub mod error;
+pub mod frame;
+pub mod node;
+pub mod solid;
+pub mod storage;
+pub mod tree;
+
+pub use build::{BuildOptions, Class, Progress, Solid, Surface, build};
+pub use channel::{ChannelSpec, Channels, ColourEncoding, Colours, NormalEncoding, Normals};
+pub use error::{Error, ErrorKind};
+pub use frame::{Aabb, CellBox, Frame, MAX_DEPTH, ROOT_EDGE, ROOT_LOG2, child_index};
+pub use node::{Child, Masks, Node, NodeKind};
+pub use solid::{BoxSolid, Sphere, Union};
+pub use tree::{Form, KindCounts, Memory, Root, Tree};

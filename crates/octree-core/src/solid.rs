@@ -1,0 +1,176 @@
+//! Exact solids for tests and examples: sphere, axis-aligned box, and their
+//! union.
+//!
+//! Not here: data-driven sources (fields, molecules, terrain) live in the
+//! scene crate.
+
+use crate::build::{Class, Solid, Surface};
+use crate::frame::Aabb;
+
+/// A ball with a constant colour.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sphere {
+    /// Centre, world units.
+    pub centre: [f64; 3],
+    /// Radius, world units.
+    pub radius: f64,
+    /// Colour.
+    pub colour: [u8; 3],
+}
+
+impl Sphere {
+    /// Squared distances from the centre to the nearest and farthest points
+    /// of a closed box.
+    pub fn dist2_range(&self, b: &Aabb) -> (f64, f64) {
+        let mut near = 0.0;
+        let mut far = 0.0;
+        for a in 0..3 {
+            let c = self.centre[a];
+            let d_near = if c < b.min[a] {
+                b.min[a] - c
+            } else if c > b.max[a] {
+                c - b.max[a]
+            } else {
+                0.0
+            };
+            let d_far = (c - b.min[a]).abs().max((b.max[a] - c).abs());
+            near += d_near * d_near;
+            far += d_far * d_far;
+        }
+        (near, far)
+    }
+}
+
+impl Solid for Sphere {
+    fn bounds(&self) -> Aabb {
+        let r = self.radius;
+        let c = self.centre;
+        Aabb::new([c[0] - r, c[1] - r, c[2] - r], [c[0] + r, c[1] + r, c[2] + r])
+    }
+
+    fn classify(&self, b: &Aabb) -> Class {
+        let (near, far) = self.dist2_range(b);
+        let r2 = self.radius * self.radius;
+        if near >= r2 {
+            Class::Outside
+        } else if far < r2 {
+            Class::Inside
+        } else {
+            Class::Boundary
+        }
+    }
+
+    fn surface(&self, b: &Aabb) -> Surface {
+        let mut n = [0.0f64; 3];
+        for (a, v) in n.iter_mut().enumerate() {
+            *v = (b.min[a] + b.max[a]) * 0.5 - self.centre[a];
+        }
+        Surface { normal: normalise(n), colour: self.colour }
+    }
+}
+
+/// An axis-aligned box solid with a constant colour.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxSolid {
+    /// The box, world units.
+    pub aabb: Aabb,
+    /// Colour.
+    pub colour: [u8; 3],
+}
+
+impl Solid for BoxSolid {
+    fn bounds(&self) -> Aabb {
+        self.aabb
+    }
+
+    fn classify(&self, b: &Aabb) -> Class {
+        let s = &self.aabb;
+        if (0..3).any(|a| b.max[a] <= s.min[a] || b.min[a] >= s.max[a]) {
+            Class::Outside
+        } else if (0..3).all(|a| b.min[a] > s.min[a] && b.max[a] < s.max[a]) {
+            Class::Inside
+        } else {
+            Class::Boundary
+        }
+    }
+
+    fn surface(&self, b: &Aabb) -> Surface {
+        // The face nearest to the cell centre gives the normal.
+        let s = &self.aabb;
+        let mut best = (f64::INFINITY, [0.0f64; 3]);
+        for a in 0..3 {
+            let c = (b.min[a] + b.max[a]) * 0.5;
+            for (d, sign) in [(c - s.min[a], -1.0), (s.max[a] - c, 1.0)] {
+                if d.abs() < best.0 {
+                    let mut n = [0.0; 3];
+                    n[a] = sign;
+                    best = (d.abs(), n);
+                }
+            }
+        }
+        Surface { normal: best.1.map(|v| v as f32), colour: self.colour }
+    }
+}
+
+/// The union of several solids. Classification is conservative: `Inside`
+/// when one member holds the box, `Outside` when all miss it.
+pub struct Union {
+    members: Vec<Box<dyn Solid + Send>>,
+}
+
+impl Union {
+    /// A union; `None` if `members` is empty.
+    pub fn new(members: Vec<Box<dyn Solid + Send>>) -> Option<Union> {
+        (!members.is_empty()).then_some(Union { members })
+    }
+}
+
+impl Solid for Union {
+    fn bounds(&self) -> Aabb {
+        let mut min = [f64::INFINITY; 3];
+        let mut max = [f64::NEG_INFINITY; 3];
+        for m in &self.members {
+            let b = m.bounds();
+            for a in 0..3 {
+                min[a] = min[a].min(b.min[a]);
+                max[a] = max[a].max(b.max[a]);
+            }
+        }
+        Aabb::new(min, max)
+    }
+
+    fn classify(&self, b: &Aabb) -> Class {
+        let mut all_out = true;
+        for m in &self.members {
+            match m.classify(b) {
+                Class::Inside => return Class::Inside,
+                Class::Boundary => all_out = false,
+                Class::Outside => {}
+            }
+        }
+        if all_out { Class::Outside } else { Class::Boundary }
+    }
+
+    fn surface(&self, b: &Aabb) -> Surface {
+        // The member whose surface passes through the box; the nearest to
+        // the box centre when several do.
+        let mut first = None;
+        for m in &self.members {
+            if m.classify(b) == Class::Boundary {
+                first = Some(m.surface(b));
+                break;
+            }
+        }
+        first.unwrap_or_else(|| self.members[0].surface(b))
+    }
+
+    fn depth_limit(&self, b: &Aabb) -> Option<u8> {
+        self.members.iter().filter_map(|m| m.depth_limit(b)).max()
+    }
+}
+
+/// Unit vector along `v` as `f32` (+Z for a zero vector).
+pub fn normalise(v: [f64; 3]) -> [f32; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if l > 0.0 && l.is_finite() { v.map(|c| (c / l) as f32) } else { [0.0, 0.0, 1.0] }
+}

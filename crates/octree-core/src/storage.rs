@@ -1,0 +1,1 @@
+//! The `.oct` file format (placeholder until the storage work lands).
