@@ -1,7 +1,17 @@
 //! # octree-trace
 //!
-//! Exact integer ray traversal of octrees.
+//! Exact integer ray traversal of octrees: the paper's discrete ray casting
+//! (main direction, state byte from three projections, child order from a
+//! table), a float parametric traversal as the classic baseline, and an exact
+//! brute-force reference for tests (feature `reference`).
 //!
-//! What this crate must never do: allocate per ray, fail while tracing, shade
-//! or know about pixels or threads.
+//! What this crate must never do: allocate per ray, fail while tracing (bad
+//! data is rejected when a tree is loaded, bad rays when they are made),
+//! shade, or know about pixels or threads.
 #![forbid(unsafe_code)]
+
+pub mod hit;
+pub mod ray;
+
+pub use hit::{Hit, Path, Stats};
+pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

@@ -1,0 +1,272 @@
+//! Rays: `WorldRay` (float, world units) and `IndexRay` (fixed point, the
+//! integer frame), and the conversion between them.
+//!
+//! An `IndexRay` is the paper's representation: the main direction, the sign
+//! octant, and the ray's points on the root's lower and upper planes of the
+//! main direction, in fixed point with [`FRAC_BITS`] fraction bits. It also
+//! carries where the ray starts along the main axis, so that a camera inside
+//! the cube sees nothing behind it.
+//!
+//! Not here: traversal (see `integer`, `float`, `reference`).
+
+use octree_core::{Frame, ROOT_EDGE};
+
+/// Fraction bits of the fixed-point ray coordinates: 1 unit = 2^14 ticks.
+/// With them the root edge is 2^28 ticks.
+pub const FRAC_BITS: u32 = 14;
+/// Ticks per integer unit.
+pub const ONE: i64 = 1 << FRAC_BITS;
+/// Root edge in ticks (2^28).
+pub const ROOT_TICKS: i64 = (ROOT_EDGE as i64) << FRAC_BITS;
+
+/// Why a ray was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RayError {
+    /// A component of the origin is NaN or infinite.
+    NonFiniteOrigin,
+    /// A component of the direction is NaN or infinite.
+    NonFiniteDirection,
+    /// The direction is the zero vector (or too small to normalise).
+    ZeroDirection,
+}
+
+impl std::fmt::Display for RayError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RayError::NonFiniteOrigin => "ray origin is not finite",
+            RayError::NonFiniteDirection => "ray direction is not finite",
+            RayError::ZeroDirection => "ray direction is zero",
+        })
+    }
+}
+
+impl std::error::Error for RayError {}
+
+/// A ray in world units: `origin + t * direction`, `t >= 0`.
+///
+/// Invariant: every component finite, direction not zero; `-0.0` components
+/// are stored as `+0.0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldRay {
+    origin: [f64; 3],
+    dir: [f64; 3],
+}
+
+impl WorldRay {
+    /// A ray; rejects NaN, infinite and zero inputs.
+    ///
+    /// # Errors
+    /// See [`RayError`].
+    pub fn new(origin: [f64; 3], dir: [f64; 3]) -> Result<WorldRay, RayError> {
+        if origin.iter().any(|c| !c.is_finite()) {
+            return Err(RayError::NonFiniteOrigin);
+        }
+        if dir.iter().any(|c| !c.is_finite()) {
+            return Err(RayError::NonFiniteDirection);
+        }
+        if dir.iter().all(|&c| c == 0.0) {
+            return Err(RayError::ZeroDirection);
+        }
+        // Adding 0.0 turns -0.0 into +0.0 and leaves everything else alone.
+        Ok(WorldRay { origin: origin.map(|c| c + 0.0), dir: dir.map(|c| c + 0.0) })
+    }
+
+    /// Origin.
+    pub fn origin(&self) -> [f64; 3] {
+        self.origin
+    }
+
+    /// Direction (not normalised).
+    pub fn dir(&self) -> [f64; 3] {
+        self.dir
+    }
+
+    /// The same ray in a tree's integer frame (same parameter `t`).
+    ///
+    /// # Errors
+    /// `ZeroDirection` when the scaled direction underflows to zero.
+    pub fn to_index(&self, frame: &Frame) -> Result<IndexRay, RayError> {
+        let o = frame.to_integer(self.origin);
+        let d = self.dir.map(|c| c * frame.scale());
+        IndexRay::from_float(o, d)
+    }
+}
+
+/// The main direction: the axis with the largest |direction| component.
+/// Ties go to the lowest axis (X before Y before Z), so the choice is
+/// deterministic; the hit never depends on it (tested by symmetry).
+pub fn main_axis(d: [f64; 3]) -> usize {
+    let a = d.map(f64::abs);
+    if a[0] >= a[1] && a[0] >= a[2] {
+        0
+    } else if a[1] >= a[2] {
+        1
+    } else {
+        2
+    }
+}
+
+/// A ray in the integer frame, in the paper's form.
+///
+/// The ray is the set of points of the line through `lower` (on the plane
+/// `main = 0`) and `upper` (on the plane `main = 2^14`) whose main
+/// coordinate is at or beyond `start` in the direction of travel. All
+/// coordinates are in ticks (`2^-14` units). Invariant: when `misses` is
+/// false, `lower` and `upper` lie within `[-2^14, 2 * 2^14]` units on both
+/// other axes, so every product the traversal forms fits in `i64`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IndexRay {
+    /// Main axis (0 = X, 1 = Y, 2 = Z).
+    pub(crate) main: u8,
+    /// Bit `2 - axis` set when the ray travels towards lower coordinates on
+    /// that axis (the child-index shape); zero components count as positive.
+    pub(crate) octant: u8,
+    /// The two other axes' coordinates on the plane `main = 0`, in increasing
+    /// axis order, ticks.
+    pub(crate) lower: [i64; 2],
+    /// The same on the plane `main = 2^14`.
+    pub(crate) upper: [i64; 2],
+    /// Main coordinate where the ray starts, ticks; `None`: the whole line.
+    pub(crate) start: Option<i64>,
+    /// The line cannot meet the root cube.
+    pub(crate) misses: bool,
+    /// Origin and direction in integer units, for distances along the ray.
+    pub(crate) origin: [f64; 3],
+    pub(crate) dir: [f64; 3],
+}
+
+impl IndexRay {
+    /// The integer-frame ray `origin + t * dir` (integer units), `t >= 0`.
+    ///
+    /// # Errors
+    /// Non-finite or zero inputs.
+    pub fn from_float(origin: [f64; 3], dir: [f64; 3]) -> Result<IndexRay, RayError> {
+        let w = WorldRay::new(origin, dir)?;
+        let (o, d) = (w.origin, w.dir);
+        let m = main_axis(d);
+        let [u, v] = other_axes(m);
+        let n = ROOT_EDGE as f64;
+        // Points on the two main planes; f64 holds them to far below a tick.
+        let at = |plane: f64, axis: usize| o[axis] + d[axis] * ((plane - o[m]) / d[m]);
+        let q = |x: f64| (x * ONE as f64).round();
+        let lim = 3.0 * n * ONE as f64;
+        let raw = [q(at(0.0, u)), q(at(0.0, v)), q(at(n, u)), q(at(n, v))];
+        let misses = raw.iter().any(|c| !(c.abs() <= lim));
+        let pts = raw.map(|c| if c.is_finite() { c.clamp(-lim, lim) as i64 } else { 0 });
+        let start = q(o[m]).clamp(-2.0 * lim, 2.0 * lim) as i64;
+        let mut octant = 0u8;
+        for (axis, &c) in d.iter().enumerate() {
+            if c < 0.0 {
+                octant |= 1 << (2 - axis);
+            }
+        }
+        let mut r = IndexRay {
+            main: m as u8,
+            octant,
+            lower: [pts[0], pts[1]],
+            upper: [pts[2], pts[3]],
+            start: Some(start),
+            misses,
+            origin: o,
+            dir: d,
+        };
+        r.misses |= !r.in_range();
+        Ok(r)
+    }
+
+    /// A ray given exactly by its points on the main planes (ticks), for
+    /// exhaustive tests: travelling towards `+main` when `positive`, the
+    /// whole line when `start` is `None`.
+    pub fn from_planes(main: usize, lower: [i64; 2], upper: [i64; 2], positive: bool, start: Option<i64>) -> IndexRay {
+        assert!(main < 3, "main axis is 0, 1 or 2");
+        let [u, v] = other_axes(main);
+        let n = ROOT_EDGE as f64;
+        let tick = 1.0 / ONE as f64;
+        let mut origin = [0.0; 3];
+        let mut dir = [0.0; 3];
+        let sign = if positive { 1.0 } else { -1.0 };
+        origin[u] = lower[0] as f64 * tick;
+        origin[v] = lower[1] as f64 * tick;
+        dir[u] = (upper[0] - lower[0]) as f64 * tick / n * sign;
+        dir[v] = (upper[1] - lower[1]) as f64 * tick / n * sign;
+        dir[main] = sign;
+        if !positive {
+            origin[u] = upper[0] as f64 * tick;
+            origin[v] = upper[1] as f64 * tick;
+            origin[main] = n;
+        }
+        let mut octant = 0u8;
+        for (axis, &c) in dir.iter().enumerate() {
+            if c < 0.0 {
+                octant |= 1 << (2 - axis);
+            }
+        }
+        let mut r = IndexRay { main: main as u8, octant, lower, upper, start, misses: false, origin, dir };
+        r.misses = !r.in_range();
+        r
+    }
+
+    fn in_range(&self) -> bool {
+        let lo = -ROOT_TICKS;
+        let hi = 2 * ROOT_TICKS;
+        self.lower.iter().chain(self.upper.iter()).all(|&c| (lo..=hi).contains(&c))
+    }
+
+    /// Main axis (0 = X, 1 = Y, 2 = Z).
+    pub fn main(&self) -> usize {
+        self.main as usize
+    }
+
+    /// Sign octant in child-index shape: bit `2 - axis` set for a negative
+    /// direction on that axis.
+    pub fn octant(&self) -> u8 {
+        self.octant
+    }
+
+    /// Points on the lower and upper main planes (ticks), other axes in
+    /// increasing order.
+    pub fn planes(&self) -> ([i64; 2], [i64; 2]) {
+        (self.lower, self.upper)
+    }
+
+    /// Start along the main axis, ticks (`None`: the whole line).
+    pub fn start(&self) -> Option<i64> {
+        self.start
+    }
+
+    /// Whether the line provably misses the root cube.
+    pub fn misses(&self) -> bool {
+        self.misses
+    }
+
+    /// Origin, integer units.
+    pub fn origin(&self) -> [f64; 3] {
+        self.origin
+    }
+
+    /// Direction, integer units per unit of `t`.
+    pub fn dir(&self) -> [f64; 3] {
+        self.dir
+    }
+
+    /// Whether the ray travels towards `+main`.
+    pub fn positive(&self) -> bool {
+        self.octant & (1 << (2 - self.main)) == 0
+    }
+
+    /// The parameter `t` at which the ray's main coordinate is `m_ticks`.
+    pub fn t_at_main(&self, m_ticks: f64) -> f64 {
+        let m = self.main as usize;
+        (m_ticks / ONE as f64 - self.origin[m]) / self.dir[m]
+    }
+}
+
+/// The two axes other than `main`, in increasing order.
+#[inline]
+pub const fn other_axes(main: usize) -> [usize; 2] {
+    match main {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
+}
