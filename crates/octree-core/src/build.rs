@@ -119,7 +119,10 @@ pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress
     let frame = match opts.frame {
         Some(f) => f,
         None => Frame::fit(&solid.bounds(), opts.margin).ok_or_else(|| {
-            Error::new(ErrorKind::Options(format!("solid bounds {:?} cannot be fitted", solid.bounds())))
+            Error::new(ErrorKind::Options(format!(
+                "solid bounds {:?} cannot be fitted",
+                solid.bounds()
+            )))
         })?,
     };
     let b = Builder {
@@ -231,7 +234,10 @@ impl Builder<'_> {
             return LeafRec::default();
         }
         let s = self.solid.surface(&self.frame.cell_to_world(&cell));
-        LeafRec { normal: s.normal, colour: s.colour }
+        LeafRec {
+            normal: s.normal,
+            colour: s.colour,
+        }
     }
 
     /// Count progress for a cell that is finished at `depth`.
@@ -242,7 +248,10 @@ impl Builder<'_> {
         }
         let units = 8u64.pow((below - depth) as u32);
         let done = self.done.fetch_add(units, Ordering::Relaxed) + units;
-        (self.progress)(Progress { done: done.min(self.total), total: self.total });
+        (self.progress)(Progress {
+            done: done.min(self.total),
+            total: self.total,
+        });
     }
 
     /// Build the eight children of `cell`, each into its own levels, on up to
@@ -277,7 +286,11 @@ impl Builder<'_> {
         });
         slots
             .into_iter()
-            .map(|m| m.into_inner().expect("no worker panicked").expect("every child was built"))
+            .map(|m| {
+                m.into_inner()
+                    .expect("no worker panicked")
+                    .expect("every child was built")
+            })
             .collect()
     }
 
@@ -359,7 +372,11 @@ impl Builder<'_> {
         if self.shell {
             return None;
         }
-        let kind = if self.is_limit(cell) { NodeKind::InteriorVoxel } else { NodeKind::InteriorTerm };
+        let kind = if self.is_limit(cell) {
+            NodeKind::InteriorVoxel
+        } else {
+            NodeKind::InteriorTerm
+        };
         Some((kind, LeafRec::default()))
     }
 

@@ -310,6 +310,9 @@ mod tests {
         assert!(matches!(c, Colours::Palette { .. }));
         assert_eq!(c.get(2), [1, 2, 3]);
         let many: Vec<[u8; 3]> = (0..300u32).map(|i| [i as u8, (i >> 8) as u8, 0]).collect();
-        assert!(matches!(Colours::encode(ColourEncoding::Palette, &many), Colours::Rgb8(_)));
+        assert!(matches!(
+            Colours::encode(ColourEncoding::Palette, &many),
+            Colours::Rgb8(_)
+        ));
     }
 }

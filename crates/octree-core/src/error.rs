@@ -48,7 +48,10 @@ impl Error {
 
     /// A corrupt-field error.
     pub(crate) fn corrupt(field: impl Into<String>, reason: impl Into<String>) -> Error {
-        Error::new(ErrorKind::Corrupt { field: field.into(), reason: reason.into() })
+        Error::new(ErrorKind::Corrupt {
+            field: field.into(),
+            reason: reason.into(),
+        })
     }
 
     /// What went wrong.

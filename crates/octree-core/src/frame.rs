@@ -45,7 +45,10 @@ pub struct CellBox {
 
 impl CellBox {
     /// The root cube `[0, 2^14)^3`.
-    pub const ROOT: CellBox = CellBox { origin: [0; 3], depth: 0 };
+    pub const ROOT: CellBox = CellBox {
+        origin: [0; 3],
+        depth: 0,
+    };
 
     /// The cell at integer cell coordinates `cell` (in units of the cell's own
     /// edge) at `depth`; `None` if the depth or coordinates are out of range.
@@ -58,7 +61,10 @@ impl CellBox {
             return None;
         }
         let shift = ROOT_LOG2 - depth as u32;
-        Some(CellBox { origin: cell.map(|c| c << shift), depth })
+        Some(CellBox {
+            origin: cell.map(|c| c << shift),
+            depth,
+        })
     }
 
     /// Origin (lowest corner) in integer units.
@@ -98,7 +104,10 @@ impl CellBox {
         for (axis, o) in origin.iter_mut().enumerate() {
             *o += child_bit(idx, axis) * half;
         }
-        CellBox { origin, depth: self.depth + 1 }
+        CellBox {
+            origin,
+            depth: self.depth + 1,
+        }
     }
 
     /// Whether a face of this cell lies on a face of the root cube.
@@ -155,13 +164,15 @@ pub struct Frame {
 
 impl Frame {
     /// The identity-like frame in which world units are integer units.
-    pub const UNIT: Frame = Frame { scale: 1.0, offset: [0.0; 3] };
+    pub const UNIT: Frame = Frame {
+        scale: 1.0,
+        offset: [0.0; 3],
+    };
 
     /// A frame from an explicit scale and offset; `None` unless both are
     /// finite and the scale positive.
     pub fn new(scale: f64, offset: [f64; 3]) -> Option<Frame> {
-        (scale.is_finite() && scale > 0.0 && offset.iter().all(|o| o.is_finite()))
-            .then_some(Frame { scale, offset })
+        (scale.is_finite() && scale > 0.0 && offset.iter().all(|o| o.is_finite())).then_some(Frame { scale, offset })
     }
 
     /// The frame that maps `bounds`, made cubic about its centre and padded by

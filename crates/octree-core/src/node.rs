@@ -161,7 +161,10 @@ impl Node {
         if self.leaf_mask & bit != 0 {
             let rank = (self.leaf_mask & below).count_ones();
             let kind = NodeKind::from_bits(self.boundary_mask & bit != 0, self.term_mask & bit != 0);
-            Child::Leaf { leaf: self.first_leaf + rank, kind }
+            Child::Leaf {
+                leaf: self.first_leaf + rank,
+                kind,
+            }
         } else {
             let rank = (self.node_mask() & below).count_ones();
             Child::Node(self.first_node + rank)

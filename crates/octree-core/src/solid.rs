@@ -65,7 +65,10 @@ impl Solid for Sphere {
         for (a, v) in n.iter_mut().enumerate() {
             *v = (b.min[a] + b.max[a]) * 0.5 - self.centre[a];
         }
-        Surface { normal: normalise(n), colour: self.colour }
+        Surface {
+            normal: normalise(n),
+            colour: self.colour,
+        }
     }
 }
 
@@ -108,7 +111,10 @@ impl Solid for BoxSolid {
                 }
             }
         }
-        Surface { normal: best.1.map(|v| v as f32), colour: self.colour }
+        Surface {
+            normal: best.1.map(|v| v as f32),
+            colour: self.colour,
+        }
     }
 }
 
@@ -172,5 +178,9 @@ impl Solid for Union {
 /// Unit vector along `v` as `f32` (+Z for a zero vector).
 pub fn normalise(v: [f64; 3]) -> [f32; 3] {
     let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if l > 0.0 && l.is_finite() { v.map(|c| (c / l) as f32) } else { [0.0, 0.0, 1.0] }
+    if l > 0.0 && l.is_finite() {
+        v.map(|c| (c / l) as f32)
+    } else {
+        [0.0, 0.0, 1.0]
+    }
 }

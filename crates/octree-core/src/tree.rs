@@ -170,7 +170,9 @@ impl Tree {
             }
             let level = levels[i];
             if level as u32 + 1 > depth as u32 {
-                return bad(format!("node {i} at level {level} has children below the tree depth {depth}"));
+                return bad(format!(
+                    "node {i} at level {level} has children below the tree depth {depth}"
+                ));
             }
             let n_child_nodes = (m.child & !m.leaf).count_ones() as u64;
             for k in 0..n_child_nodes {
@@ -184,7 +186,11 @@ impl Tree {
             next_leaf += m.leaf.count_ones() as u64;
         }
         if n_nodes > 0 && next_node != n_nodes as u64 {
-            return bad(format!("the masks name {} child nodes but {} follow", next_node - 1, n_nodes - 1));
+            return bad(format!(
+                "the masks name {} child nodes but {} follow",
+                next_node - 1,
+                n_nodes - 1
+            ));
         }
         let n_leaves = match root {
             Root::Empty => 0,
@@ -196,7 +202,15 @@ impl Tree {
         }
         let n_leaves = n_leaves as u32;
         check_channels(&channels, n_leaves)?;
-        Ok(Tree { form, depth, frame, root, nodes, n_leaves, channels })
+        Ok(Tree {
+            form,
+            depth,
+            frame,
+            root,
+            nodes,
+            n_leaves,
+            channels,
+        })
     }
 
     /// The form.
@@ -307,7 +321,10 @@ impl Tree {
 
     /// Counts per kind.
     pub fn kind_counts(&self) -> KindCounts {
-        let mut k = KindCounts { intermediate: self.nodes.len() as u64, ..Default::default() };
+        let mut k = KindCounts {
+            intermediate: self.nodes.len() as u64,
+            ..Default::default()
+        };
         match self.root {
             Root::Empty => {}
             Root::Leaf(kind) => k.add(kind),
@@ -327,7 +344,12 @@ impl Tree {
     /// Bytes in memory per part.
     pub fn memory(&self) -> Memory {
         let (normal, colour, diffuse) = self.channels.bytes();
-        Memory { nodes: self.nodes.len() * std::mem::size_of::<Node>(), normal, colour, diffuse }
+        Memory {
+            nodes: self.nodes.len() * std::mem::size_of::<Node>(),
+            normal,
+            colour,
+            diffuse,
+        }
     }
 
     /// The channel spec this tree carries.

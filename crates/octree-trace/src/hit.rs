@@ -33,7 +33,11 @@ pub struct Path {
 
 impl Default for Path {
     fn default() -> Self {
-        Path { nodes: [0; MAX_DEPTH as usize + 1], cells: [CellBox::ROOT; MAX_DEPTH as usize + 1], len: 0 }
+        Path {
+            nodes: [0; MAX_DEPTH as usize + 1],
+            cells: [CellBox::ROOT; MAX_DEPTH as usize + 1],
+            len: 0,
+        }
     }
 }
 

@@ -10,8 +10,13 @@
 //! shade, or know about pixels or threads.
 #![forbid(unsafe_code)]
 
+pub mod float;
 pub mod hit;
+pub mod integer;
 pub mod ray;
+#[cfg(feature = "reference")]
+pub mod reference;
 
 pub use hit::{Hit, Path, Stats};
+pub use integer::{trace, trace_path};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

@@ -68,7 +68,10 @@ impl WorldRay {
             return Err(RayError::ZeroDirection);
         }
         // Adding 0.0 turns -0.0 into +0.0 and leaves everything else alone.
-        Ok(WorldRay { origin: origin.map(|c| c + 0.0), dir: dir.map(|c| c + 0.0) })
+        Ok(WorldRay {
+            origin: origin.map(|c| c + 0.0),
+            dir: dir.map(|c| c + 0.0),
+        })
     }
 
     /// Origin.
@@ -201,7 +204,16 @@ impl IndexRay {
                 octant |= 1 << (2 - axis);
             }
         }
-        let mut r = IndexRay { main: main as u8, octant, lower, upper, start, misses: false, origin, dir };
+        let mut r = IndexRay {
+            main: main as u8,
+            octant,
+            lower,
+            upper,
+            start,
+            misses: false,
+            origin,
+            dir,
+        };
         r.misses = !r.in_range();
         r
     }
@@ -209,7 +221,10 @@ impl IndexRay {
     fn in_range(&self) -> bool {
         let lo = -ROOT_TICKS;
         let hi = 2 * ROOT_TICKS;
-        self.lower.iter().chain(self.upper.iter()).all(|&c| (lo..=hi).contains(&c))
+        self.lower
+            .iter()
+            .chain(self.upper.iter())
+            .all(|&c| (lo..=hi).contains(&c))
     }
 
     /// Main axis (0 = X, 1 = Y, 2 = Z).

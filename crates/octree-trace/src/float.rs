@@ -1,0 +1,1 @@
+//! Float parametric traversal (Revelles et al. 2000 style), the classic baseline.
