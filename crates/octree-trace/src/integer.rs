@@ -1,15 +1,704 @@
-//! The paper's integer traversal (in progress).
+//! The paper's integer traversal (section 4): main direction, state byte
+//! from three 2D projections AND-ed, child order from a table, top-down
+//! descent by averaging the points on the lower and upper planes.
+//!
+//! # Arithmetic
+//! Every box is seen in its own *local frame*: the ray is mirrored once so
+//! that it travels towards `+` on every axis, and each box spans `[0, E]`
+//! on every axis with `E = 2^28` ticks at every depth. The ray in a box is
+//! its two points on the box's lower and upper main planes, `A = (Au, Av)`
+//! at `w = 0` and `B = (Bu, Bv)` at `w = E` (`u`, `v` the other axes in
+//! increasing order, `w` the main axis). The paper's mean `(A + B) / 2` is
+//! the crossing of the middle plane; descending into a child *doubles* the
+//! child's half of the box back to `[0, E]`, so the child's points are
+//! `2A - hE`, `A + B - hE` or `2B - hE` (`h` the child's half on that axis):
+//! integer, exact, and no rounding happens at any depth. Nothing drifts, so
+//! the depth limit is the cube's (14), not the arithmetic's.
+//!
+//! Widths: the ray's points at the root are `i64` ticks (14 fraction bits per
+//! integer unit; see `ray::FRAC_BITS`). In a box the ray crosses, `A` and `B`
+//! lie in `[-E - 1, 2E + 1]` and `|B - A| <= E + 1` (the main direction has
+//! the largest slope), so in the doubled coordinates of the state-byte test
+//! every numerator is below `2^31` and every product below `2^62`; products
+//! are formed in `i128` anyway, which costs one `mul` on x86-64.
+//!
+//! # Boundary rule
+//! Cells are half-open `[lo, hi)` in the original frame. Mirroring an axis
+//! maps such a cell to `(lo', hi']`, so in the local frame a mirrored axis
+//! uses cells open below and closed above; the rule travels with the
+//! mirroring and the traversal is exact for the fixed-point ray it is given
+//! (the same leaf as `reference::trace`, tested exhaustively). Because cells
+//! partition space, the rule is watertight: a point of the ray always lies
+//! in exactly one cell, so no ray passes between face- or edge-adjacent
+//! leaves. Ties need no breaking beyond this: a ray through an edge or a
+//! corner visits, in order, the cells that own the points it passes.
+//!
+//! # The state byte
+//! In a box the crossed children are the children the ray has a point in.
+//! The paper computes them from three projections: in the two planes that
+//! contain the main axis (`uw`, `vw`), the candidates follow from where
+//! `A`, the mean `M` and `B` lie against the box's planes (a lookup in
+//! `octree_tables::projection_candidates`, no multiplication); in the `uv`
+//! plane a quarter is crossed when the ray's parameter intervals inside its
+//! `u` half and its `v` half overlap, which takes cross-multiplications. The
+//! AND of the three candidate bytes is exact (Helly's theorem in 1D: three
+//! intervals of the main-axis parameter that meet pairwise share a point).
+//! The `uv` test is skipped when every candidate lies in one `uv` quarter and
+//! the box is known to be crossed: then that quarter must be crossed.
+//!
+//! A ray that starts inside the cube is clipped to `w >= start`. The few
+//! boxes whose slab contains the start (at most a handful per ray) use a
+//! direct interval test per child instead of the table, with the start as a
+//! fourth interval; once a box lies wholly in front of the start its subtree
+//! takes the fast path.
 
-use crate::{Hit, IndexRay, Path, Stats};
-use octree_core::Tree;
+use std::cmp::Ordering;
 
-/// First leaf hit by `ray` (placeholder until the traversal lands).
+use octree_core::{CellBox, Child, MAX_DEPTH, NodeKind, ROOT_EDGE, Tree};
+use octree_tables::{category, child_order, projection_candidates};
+
+use crate::ray::{IndexRay, ROOT_TICKS, other_axes};
+use crate::{Hit, Path, Stats};
+
+/// Edge of every box in its local frame, ticks.
+const E: i64 = ROOT_TICKS;
+/// Marks "no start clip in this box".
+const NO_CLIP: i64 = i64::MIN;
+
+/// First leaf hit by `ray`. O(nodes visited), no allocation; never fails.
 pub fn trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     let mut p = Path::default();
     trace_path(tree, ray, &mut p, stats)
 }
 
-/// As [`trace`], also filling `path` with the branch to the hit.
-pub fn trace_path(_tree: &Tree, _ray: &IndexRay, _path: &mut Path, _stats: &mut Stats) -> Option<Hit> {
-    None
+/// As [`trace`], also filling `path` with the branch to the hit (left with
+/// `len = 0` on a miss or a root-leaf hit).
+pub fn trace_path(tree: &Tree, ray: &IndexRay, path: &mut Path, stats: &mut Stats) -> Option<Hit> {
+    path.len = 0;
+    if ray.misses() {
+        return None;
+    }
+    let setup = Setup::new(ray);
+    let seg = setup.root_seg(ray);
+    let state = setup.state(&seg, false);
+    if state == 0 {
+        return None;
+    }
+    match tree.root_child() {
+        Child::Empty => None,
+        Child::Leaf { leaf, kind } => Some(make_hit(ray, leaf, kind, CellBox::ROOT)),
+        Child::Node(_) => walk(tree, ray, &setup, 0, CellBox::ROOT, seg, state, path, 0, stats),
+    }
+}
+
+/// Trace only inside the subtree of `start.nodes[depth]` (cell
+/// `start.cells[depth]`), taking the ray's state for that box directly,
+/// without descending from the root: the restart of coherence at a fork
+/// node. `path` receives `start`'s first `depth` entries plus the branch
+/// found. Returns `None` when the ray hits nothing inside that subtree.
+///
+/// # Panics
+/// If `depth >= start.len`.
+pub fn trace_from(
+    tree: &Tree,
+    ray: &IndexRay,
+    start: &Path,
+    depth: usize,
+    path: &mut Path,
+    stats: &mut Stats,
+) -> Option<Hit> {
+    assert!(depth < start.len as usize, "the fork depth lies on the path");
+    path.len = 0;
+    if ray.misses() {
+        return None;
+    }
+    let setup = Setup::new(ray);
+    let cell = start.cells[depth];
+    let seg = setup.seg_for(ray, cell)?;
+    let state = setup.state(&seg, false);
+    if state == 0 {
+        return None;
+    }
+    path.nodes[..depth].copy_from_slice(&start.nodes[..depth]);
+    path.cells[..depth].copy_from_slice(&start.cells[..depth]);
+    walk(
+        tree,
+        ray,
+        &setup,
+        start.nodes[depth],
+        cell,
+        seg,
+        state,
+        path,
+        depth,
+        stats,
+    )
+}
+
+/// The ray inside one box, in the box's local frame.
+#[derive(Clone, Copy, Debug)]
+struct Seg {
+    /// `(Au, Av)`: the ray on the box's lower main plane.
+    a: [i64; 2],
+    /// `(Bu, Bv)`: on the upper main plane.
+    b: [i64; 2],
+    /// Local main coordinate where the ray starts, or [`NO_CLIP`] when the
+    /// whole box lies in front of the start.
+    wo: i64,
+}
+
+/// Per-ray constants: axes, mirroring and candidate-byte masks.
+struct Setup {
+    /// Original axis of local `u`, `v`, `w`.
+    axes: [usize; 3],
+    /// Whether local `u`, `v`, `w` are mirrored.
+    mirror: [bool; 3],
+    /// The mirroring as a child-index mask (the table's sign octant).
+    octant: u8,
+    /// Original child index -> local halves `hu | hv << 1 | hw << 2`.
+    halves: [u8; 8],
+    /// Quarter mask (bit `hw*2 + hu`) -> children, for the `uw` projection.
+    cand_uw: [u8; 16],
+    /// Quarter mask (bit `hw*2 + hv`) -> children, for `vw`.
+    cand_vw: [u8; 16],
+    /// Children in `uv` quarter `hv*2 + hu`.
+    quarter_uv: [u8; 4],
+}
+
+impl Setup {
+    fn new(ray: &IndexRay) -> Setup {
+        let m = ray.main();
+        let [u, v] = other_axes(m);
+        let (lower, upper) = ray.planes();
+        let positive = ray.positive();
+        // The mirroring is taken from the fixed-point ray itself, so that it
+        // can never disagree with the points (a zero slope is not mirrored).
+        let mw = !positive;
+        let slope_neg = |k: usize| {
+            let d = upper[k] - lower[k];
+            if positive { d < 0 } else { d > 0 }
+        };
+        let mirror = [slope_neg(0), slope_neg(1), mw];
+        let axes = [u, v, m];
+        let mut octant = 0u8;
+        for k in 0..3 {
+            if mirror[k] {
+                octant |= 1 << (2 - axes[k]);
+            }
+        }
+        let mut halves = [0u8; 8];
+        for (c, h) in halves.iter_mut().enumerate() {
+            for k in 0..3 {
+                let bit = ((c as u8 >> (2 - axes[k])) & 1) ^ mirror[k] as u8;
+                *h |= bit << k;
+            }
+        }
+        let mut cand_uw = [0u8; 16];
+        let mut cand_vw = [0u8; 16];
+        let mut quarter_uv = [0u8; 4];
+        for c in 0..8u8 {
+            let h = halves[c as usize];
+            let (hu, hv, hw) = (h & 1, (h >> 1) & 1, (h >> 2) & 1);
+            let q_uw = 1u8 << (hw * 2 + hu);
+            let q_vw = 1u8 << (hw * 2 + hv);
+            for q in 0..16u8 {
+                if q & q_uw != 0 {
+                    cand_uw[q as usize] |= 1 << c;
+                }
+                if q & q_vw != 0 {
+                    cand_vw[q as usize] |= 1 << c;
+                }
+            }
+            quarter_uv[(hv * 2 + hu) as usize] |= 1 << c;
+        }
+        Setup {
+            axes,
+            mirror,
+            octant,
+            halves,
+            cand_uw,
+            cand_vw,
+            quarter_uv,
+        }
+    }
+
+    /// The ray in the root's local frame.
+    fn root_seg(&self, ray: &IndexRay) -> Seg {
+        let (lower, upper) = ray.planes();
+        // With the main axis mirrored the ray meets local w = 0 at the
+        // original upper plane.
+        let (near, far) = if self.mirror[2] { (upper, lower) } else { (lower, upper) };
+        let flip = |k: usize, x: i64| if self.mirror[k] { E - x } else { x };
+        let a = [flip(0, near[0]), flip(1, near[1])];
+        let b = [flip(0, far[0]), flip(1, far[1])];
+        let wo = match ray.start() {
+            None => NO_CLIP,
+            Some(s) => {
+                let w = if self.mirror[2] { E - s } else { s };
+                if w <= 0 { NO_CLIP } else { w }
+            }
+        };
+        Seg { a, b, wo }
+    }
+
+    /// The ray in the local frame of `cell`, computed directly from the root
+    /// frame; `None` when the ray cannot cross `cell`.
+    fn seg_for(&self, ray: &IndexRay, cell: CellBox) -> Option<Seg> {
+        let root = self.root_seg(ray);
+        let d = cell.depth() as u32;
+        let edge = cell.edge() as i64;
+        let o = cell.origin();
+        // The cell's lowest corner in the mirrored frame, in units of its edge.
+        let k = |axis_k: usize| -> i64 {
+            let orig = o[self.axes[axis_k]] as i64;
+            let lo = if self.mirror[axis_k] {
+                ROOT_EDGE as i64 - orig - edge
+            } else {
+                orig
+            };
+            lo / edge
+        };
+        let (ku, kv, kw) = (k(0), k(1), k(2));
+        let scale = 1i128 << d;
+        let local = |a: i64, b: i64, kx: i64| -> i128 {
+            // Root-frame line at the cell's lower main plane, shifted to the
+            // cell and scaled by 2^d: (a - kx*E/2^d) * 2^d + (b - a) * kw.
+            (a as i128 - kx as i128 * (E as i128 >> d)) * scale + (b as i128 - a as i128) * kw as i128
+        };
+        let au = local(root.a[0], root.b[0], ku);
+        let av = local(root.a[1], root.b[1], kv);
+        let du = root.b[0] as i128 - root.a[0] as i128;
+        let dv = root.b[1] as i128 - root.a[1] as i128;
+        let bu = au + du;
+        let bv = av + dv;
+        let lim = 2 * E as i128;
+        if [au, av, bu, bv].iter().any(|&x| x < -lim || x > lim + E as i128) {
+            return None;
+        }
+        let wo = if root.wo == NO_CLIP {
+            NO_CLIP
+        } else {
+            let w = (root.wo as i128 - kw as i128 * (E as i128 >> d)) * scale;
+            if w <= 0 {
+                NO_CLIP
+            } else if w > 2 * E as i128 {
+                return None;
+            } else {
+                w as i64
+            }
+        };
+        Some(Seg {
+            a: [au as i64, av as i64],
+            b: [bu as i64, bv as i64],
+            wo,
+        })
+    }
+
+    /// The state byte of a box: bit `c` set iff the ray crosses child `c`
+    /// (original child numbering). `known_crossed`: the box itself is known
+    /// to be crossed, which lets the `uv` test be skipped in easy cases.
+    #[inline]
+    fn state(&self, s: &Seg, known_crossed: bool) -> u8 {
+        if s.wo != NO_CLIP {
+            return self.state_clipped(s);
+        }
+        let [mu, mv, mw] = self.mirror;
+        // Doubled local coordinates: the box is [0, 2E] with middle plane E.
+        let (u0, um, u1) = (2 * s.a[0], s.a[0] + s.b[0], 2 * s.b[0]);
+        let (v0, vm, v1) = (2 * s.a[1], s.a[1] + s.b[1], 2 * s.b[1]);
+        let qa = projection_candidates(mu, mw, category(u0, E), category(um, E), category(u1, E));
+        let qb = projection_candidates(mv, mw, category(v0, E), category(vm, E), category(v1, E));
+        let cand = self.cand_uw[qa as usize] & self.cand_vw[qb as usize];
+        if cand == 0 {
+            return 0;
+        }
+        let mut uv = 0u8;
+        let mut quarters = 0;
+        for q in 0..4 {
+            if cand & self.quarter_uv[q] != 0 {
+                quarters += 1;
+            }
+        }
+        if known_crossed && quarters == 1 {
+            return cand;
+        }
+        let slab = slab(mw);
+        for q in 0..4usize {
+            let qm = self.quarter_uv[q];
+            if cand & qm == 0 {
+                continue;
+            }
+            let (hu, hv) = ((q & 1) as i64, (q >> 1) as i64);
+            let Some(iu) = axis_interval(u0, u1 - u0, hu, mu, slab) else {
+                continue;
+            };
+            let Some(iv) = axis_interval(v0, v1 - v0, hv, mv, slab) else {
+                continue;
+            };
+            if meet(&[iu, iv, slab]) {
+                uv |= qm;
+            }
+        }
+        cand & uv
+    }
+
+    /// The state byte of a box that holds the ray's start: a direct interval
+    /// test per child, with the start as one more interval.
+    fn state_clipped(&self, s: &Seg) -> u8 {
+        self.state_direct(s)
+    }
+
+    /// The state byte by a direct interval test per child (the start, if
+    /// any, as one more interval). Also the independent check of the fast
+    /// path in tests.
+    fn state_direct(&self, s: &Seg) -> u8 {
+        let [mu, mv, mw] = self.mirror;
+        let (u0, u1) = (2 * s.a[0], 2 * s.b[0]);
+        let (v0, v1) = (2 * s.a[1], 2 * s.b[1]);
+        let sl = slab(mw);
+        let clip = if s.wo == NO_CLIP {
+            sl
+        } else {
+            (
+                B {
+                    n: s.wo,
+                    d: E,
+                    closed: true,
+                },
+                B {
+                    n: 1,
+                    d: 1,
+                    closed: true,
+                },
+            )
+        };
+        let mut res = 0u8;
+        for c in 0..8u8 {
+            let h = self.halves[c as usize];
+            let (hu, hv, hw) = ((h & 1) as i64, ((h >> 1) & 1) as i64, ((h >> 2) & 1) as i64);
+            let Some(iu) = axis_interval(u0, u1 - u0, hu, mu, sl) else {
+                continue;
+            };
+            let Some(iv) = axis_interval(v0, v1 - v0, hv, mv, sl) else {
+                continue;
+            };
+            let iw = (
+                B {
+                    n: hw,
+                    d: 2,
+                    closed: !mw,
+                },
+                B {
+                    n: hw + 1,
+                    d: 2,
+                    closed: mw,
+                },
+            );
+            if meet(&[iu, iv, iw, sl, clip]) {
+                res |= 1 << c;
+            }
+        }
+        res
+    }
+
+    /// The ray in child `c` of a box.
+    #[inline]
+    fn child_seg(&self, s: &Seg, c: u8) -> Seg {
+        let h = self.halves[c as usize];
+        let hu = (h & 1) as i64 * E;
+        let hv = ((h >> 1) & 1) as i64 * E;
+        let upper_w = (h >> 2) & 1 != 0;
+        let (a, b) = if upper_w {
+            (
+                [s.a[0] + s.b[0] - hu, s.a[1] + s.b[1] - hv],
+                [2 * s.b[0] - hu, 2 * s.b[1] - hv],
+            )
+        } else {
+            (
+                [2 * s.a[0] - hu, 2 * s.a[1] - hv],
+                [s.a[0] + s.b[0] - hu, s.a[1] + s.b[1] - hv],
+            )
+        };
+        let wo = if s.wo == NO_CLIP {
+            NO_CLIP
+        } else {
+            let w = 2 * s.wo - if upper_w { E } else { 0 };
+            if w <= 0 { NO_CLIP } else { w }
+        };
+        Seg { a, b, wo }
+    }
+}
+
+/// One stack entry of the walk.
+#[derive(Clone, Copy)]
+struct Frame {
+    node: u32,
+    cell: CellBox,
+    seg: Seg,
+    order: [u8; 4],
+    len: u8,
+    next: u8,
+}
+
+/// Depth-first, front-to-back walk below `node` (cell `cell`, state
+/// `state`), whose path entries start at `base`.
+#[allow(clippy::too_many_arguments)] // Private; the arguments are the walk's whole state.
+fn walk(
+    tree: &Tree,
+    ray: &IndexRay,
+    setup: &Setup,
+    node: u32,
+    cell: CellBox,
+    seg: Seg,
+    state: u8,
+    path: &mut Path,
+    base: usize,
+    stats: &mut Stats,
+) -> Option<Hit> {
+    let mut stack = [Frame {
+        node: 0,
+        cell,
+        seg,
+        order: [0; 4],
+        len: 0,
+        next: 0,
+    }; MAX_DEPTH as usize + 1];
+    let mut top = 0usize;
+    let push = |stack: &mut [Frame], top: usize, node: u32, cell: CellBox, seg: Seg, state: u8| {
+        let ord = child_order(state, setup.octant);
+        debug_assert!(ord.chain, "state byte {state:#010b} is not a chain: arithmetic error");
+        stack[top] = Frame {
+            node,
+            cell,
+            seg,
+            order: ord.order,
+            len: ord.len,
+            next: 0,
+        };
+    };
+    push(&mut stack, 0, node, cell, seg, state);
+    stats.nodes_visited += 1;
+    loop {
+        let f = &mut stack[top];
+        if f.next == f.len {
+            if top == 0 {
+                return None;
+            }
+            top -= 1;
+            continue;
+        }
+        let c = f.order[f.next as usize];
+        f.next += 1;
+        let f = *f;
+        match tree.node(f.node).child(c) {
+            Child::Empty => {}
+            Child::Leaf { leaf, kind } => {
+                stats.leaves_tested += 1;
+                for (k, fr) in stack[..=top].iter().enumerate() {
+                    path.nodes[base + k] = fr.node;
+                    path.cells[base + k] = fr.cell;
+                }
+                path.len = (base + top + 1) as u8;
+                return Some(make_hit(ray, leaf, kind, f.cell.child(c)));
+            }
+            Child::Node(j) => {
+                let cs = setup.child_seg(&f.seg, c);
+                let st = setup.state(&cs, true);
+                stats.nodes_visited += 1;
+                if st != 0 {
+                    top += 1;
+                    push(&mut stack, top, j, f.cell.child(c), cs, st);
+                }
+            }
+        }
+    }
+}
+
+/// A hit on `cell`, with the entry parameter from the cell's slabs.
+fn make_hit(ray: &IndexRay, leaf: u32, kind: NodeKind, cell: CellBox) -> Hit {
+    Hit {
+        leaf,
+        kind,
+        cell,
+        t: entry_t(ray, cell),
+    }
+}
+
+/// Ray parameter where `ray` enters `cell` (float slab test on the ray's
+/// float form; the leaf itself is exact, only this conversion rounds).
+pub(crate) fn entry_t(ray: &IndexRay, cell: CellBox) -> f64 {
+    let o = ray.origin();
+    let d = ray.dir();
+    let lo = cell.origin();
+    let e = cell.edge() as f64;
+    let mut t = f64::NEG_INFINITY;
+    for a in 0..3 {
+        if d[a] != 0.0 {
+            let plane = if d[a] > 0.0 { lo[a] as f64 } else { lo[a] as f64 + e };
+            t = t.max((plane - o[a]) / d[a]);
+        }
+    }
+    if ray.start().is_some() { t.max(0.0) } else { t }
+}
+
+/// A bound of an interval of the main-axis parameter `t` (0 at the box's
+/// lower main plane, 1 at the upper): the value `n / d`, `d > 0`.
+#[derive(Clone, Copy, Debug)]
+struct B {
+    n: i64,
+    d: i64,
+    closed: bool,
+}
+
+impl B {
+    #[inline]
+    fn cmp(self, o: B) -> Ordering {
+        (self.n as i128 * o.d as i128).cmp(&(o.n as i128 * self.d as i128))
+    }
+}
+
+/// The parameter interval of a box's slab along the main axis.
+#[inline]
+fn slab(mw: bool) -> (B, B) {
+    (
+        B {
+            n: 0,
+            d: 1,
+            closed: !mw,
+        },
+        B { n: 1, d: 1, closed: mw },
+    )
+}
+
+/// The parameter interval where a coordinate `p0 + dp * t` (doubled local
+/// units, `dp >= 0`) lies in half `h` (`[hE, (h+1)E)`, or `(hE, (h+1)E]`
+/// when mirrored); `None` when empty. A constant coordinate inside the half
+/// gives the slab.
+#[inline]
+fn axis_interval(p0: i64, dp: i64, h: i64, mirrored: bool, slab: (B, B)) -> Option<(B, B)> {
+    let lo = h * E;
+    let hi = lo + E;
+    if dp == 0 {
+        let inside = if mirrored {
+            p0 > lo && p0 <= hi
+        } else {
+            p0 >= lo && p0 < hi
+        };
+        return inside.then_some(slab);
+    }
+    debug_assert!(dp > 0);
+    Some((
+        B {
+            n: lo - p0,
+            d: dp,
+            closed: !mirrored,
+        },
+        B {
+            n: hi - p0,
+            d: dp,
+            closed: mirrored,
+        },
+    ))
+}
+
+/// Whether the intervals share a point.
+#[inline]
+fn meet(ivs: &[(B, B)]) -> bool {
+    let mut lo = ivs[0].0;
+    let mut hi = ivs[0].1;
+    for &(l, h) in &ivs[1..] {
+        match l.cmp(lo) {
+            Ordering::Greater => lo = l,
+            Ordering::Equal => lo.closed &= l.closed,
+            Ordering::Less => {}
+        }
+        match h.cmp(hi) {
+            Ordering::Less => hi = h,
+            Ordering::Equal => hi.closed &= h.closed,
+            Ordering::Greater => {}
+        }
+    }
+    match lo.cmp(hi) {
+        Ordering::Less => true,
+        Ordering::Equal => lo.closed && hi.closed,
+        Ordering::Greater => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rng(s: &mut u64) -> u64 {
+        *s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// The projection fast path equals the direct per-child test on random
+    /// and lattice-aligned segments, for every main axis and mirroring.
+    #[test]
+    fn fast_state_equals_direct() {
+        let mut seed = 7u64;
+        let picks = [
+            -E,
+            -E / 2,
+            -1,
+            0,
+            1,
+            E / 4,
+            E / 2 - 1,
+            E / 2,
+            E / 2 + 1,
+            E - 1,
+            E,
+            E + 1,
+            3 * E / 2,
+            2 * E,
+        ];
+        let mut n = 0;
+        for main in 0..3 {
+            for positive in [true, false] {
+                for _ in 0..20000 {
+                    let mut pick = || {
+                        let r = rng(&mut seed);
+                        if r % 3 == 0 {
+                            picks[(r >> 8) as usize % picks.len()]
+                        } else {
+                            ((r >> 8) % (3 * E as u64)) as i64 - E
+                        }
+                    };
+                    let lower = [pick(), pick()];
+                    let mut upper = [pick(), pick()];
+                    for k in 0..2 {
+                        // Keep the main direction the largest.
+                        upper[k] = upper[k].clamp(lower[k] - E, lower[k] + E);
+                    }
+                    let ray = IndexRay::from_planes(main, lower, upper, positive, None);
+                    if ray.misses() {
+                        continue;
+                    }
+                    let setup = Setup::new(&ray);
+                    let seg = setup.root_seg(&ray);
+                    let direct = setup.state_direct(&seg);
+                    assert_eq!(setup.state(&seg, false), direct, "ray {ray:?}");
+                    if direct != 0 {
+                        assert_eq!(setup.state(&seg, true), direct, "known-crossed shortcut, ray {ray:?}");
+                        n += 1;
+                        // One level down, through every crossed child.
+                        for c in 0..8u8 {
+                            if direct & (1 << c) != 0 {
+                                let cs = setup.child_seg(&seg, c);
+                                assert_eq!(setup.state(&cs, true), setup.state_direct(&cs), "child {c} of {ray:?}");
+                                assert_ne!(setup.state_direct(&cs), 0, "a crossed child has crossed children");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(n > 10000, "only {n} rays met the cube");
+    }
 }
