@@ -275,15 +275,24 @@ fn sign(v: f32) -> f32 {
 mod tests {
     use super::*;
 
-    fn angle_deg(a: [f32; 3], b: [f32; 3]) -> f32 {
-        let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).clamp(-1.0, 1.0);
-        d.acos().to_degrees()
+    /// Angle in degrees, in f64 from the cross and dot products: an f32
+    /// `acos` near 1 cannot resolve angles below about 0.02 degrees.
+    fn angle_deg(a: [f32; 3], b: [f32; 3]) -> f64 {
+        let (a, b) = (a.map(f64::from), b.map(f64::from));
+        let cross = [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ];
+        let sin = (cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]).sqrt();
+        let cos = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        sin.atan2(cos).to_degrees()
     }
 
     #[test]
     fn octahedral_error_bounds() {
-        let mut worst16: f32 = 0.0;
-        let mut worst32: f32 = 0.0;
+        let mut worst16: f64 = 0.0;
+        let mut worst32: f64 = 0.0;
         let mut s = 12345u64;
         for _ in 0..20000 {
             let mut v = [0.0f32; 3];
@@ -299,8 +308,9 @@ mod tests {
             worst16 = worst16.max(angle_deg(n, oct_decode(oct_encode(n, 8), 8)));
             worst32 = worst32.max(angle_deg(n, oct_decode(oct_encode(n, 16), 16)));
         }
-        assert!(worst16 < 1.5, "oct16 worst {worst16}");
-        assert!(worst32 < 0.02, "oct32 worst {worst32}");
+        // The bounds stated on `NormalEncoding`.
+        assert!(worst16 < 1.0, "oct16 worst {worst16}");
+        assert!(worst32 < 0.005, "oct32 worst {worst32}");
     }
 
     #[test]
