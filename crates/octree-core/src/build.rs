@@ -154,11 +154,11 @@ pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress
             let mut arr = [Res::Empty; 8];
             arr.copy_from_slice(&results);
             let r = b.finish_node(root, arr, &mut levels, 0);
-            return b.into_tree(r, levels);
+            return b.finish_tree(r, levels);
         }
     };
     b.report(0);
-    b.into_tree(res, Levels::default())
+    b.finish_tree(res, Levels::default())
 }
 
 /// The outcome of building one cell.
@@ -380,7 +380,7 @@ impl Builder<'_> {
         Some((kind, LeafRec::default()))
     }
 
-    fn into_tree(&self, res: Res, levels: Levels) -> Result<Tree, Error> {
+    fn finish_tree(&self, res: Res, levels: Levels) -> Result<Tree, Error> {
         let form = if self.shell { Form::Shell } else { Form::Volume };
         let (root, leaves): (Root, Vec<LeafRec>) = match res {
             Res::Empty => (Root::Empty, Vec::new()),
