@@ -100,8 +100,9 @@ pub struct Progress {
 /// Depth whose cells are the units of progress.
 const PROGRESS_DEPTH: u8 = 3;
 
-/// Build a tree from `solid`. `progress` is called (from any worker thread)
-/// as work completes.
+/// Build a tree from `solid`. `progress` is called (from any worker thread,
+/// one call at a time) as work completes; `done` never decreases from one
+/// call to the next and the last call has `done == total`.
 ///
 /// # Errors
 /// `ErrorKind::Options` for a depth above [`MAX_DEPTH`], zero threads or a
@@ -131,7 +132,7 @@ pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress
         depth: opts.depth,
         shell: opts.form == Form::Shell,
         spec: opts.channels,
-        done: AtomicU64::new(0),
+        done: Mutex::new(0),
         total: 8u64.pow(PROGRESS_DEPTH.min(opts.depth) as u32),
         progress,
     };
@@ -209,7 +210,10 @@ struct Builder<'a> {
     depth: u8,
     shell: bool,
     spec: ChannelSpec,
-    done: AtomicU64,
+    /// Units done so far. A lock rather than an atomic: the callback is
+    /// made while holding it, so that calls from several workers arrive in
+    /// the order of their counts (at most 8^PROGRESS_DEPTH calls in all).
+    done: Mutex<u64>,
     total: u64,
     progress: &'a (dyn Fn(Progress) + Sync),
 }
@@ -247,9 +251,10 @@ impl Builder<'_> {
             return;
         }
         let units = 8u64.pow((below - depth) as u32);
-        let done = self.done.fetch_add(units, Ordering::Relaxed) + units;
+        let mut done = self.done.lock().expect("no worker panics while reporting");
+        *done += units;
         (self.progress)(Progress {
-            done: done.min(self.total),
+            done: (*done).min(self.total),
             total: self.total,
         });
     }
