@@ -177,6 +177,8 @@ enum Res {
 struct LeafRec {
     normal: [f32; 3],
     colour: [u8; 3],
+    /// An interior voxel or term: no surface, so no colour of its own.
+    interior: bool,
 }
 
 /// Per relative level: the masks of its nodes and the leaf records of the
@@ -241,6 +243,7 @@ impl Builder<'_> {
         LeafRec {
             normal: s.normal,
             colour: s.colour,
+            interior: false,
         }
     }
 
@@ -382,7 +385,13 @@ impl Builder<'_> {
         } else {
             NodeKind::InteriorTerm
         };
-        Some((kind, LeafRec::default()))
+        Some((
+            kind,
+            LeafRec {
+                interior: true,
+                ..LeafRec::default()
+            },
+        ))
     }
 
     fn finish_tree(&self, res: Res, levels: Levels) -> Result<Tree, Error> {
@@ -398,7 +407,15 @@ impl Builder<'_> {
         };
         let masks: Vec<Masks> = levels.masks.into_iter().flatten().collect();
         let normals: Vec<[f32; 3]> = leaves.iter().map(|r| r.normal).collect();
-        let colours: Vec<[u8; 3]> = leaves.iter().map(|r| r.colour).collect();
+        // Interior leaves have no colour of their own. They repeat the first
+        // boundary leaf's so that they add no palette entry: the volume's
+        // palette (and its fall-back to RGB past 256 colours) is then that of
+        // its shell, and `to_shell` equals a direct shell build.
+        let fill = leaves.iter().find(|r| !r.interior).map_or([0; 3], |r| r.colour);
+        let colours: Vec<[u8; 3]> = leaves
+            .iter()
+            .map(|r| if r.interior { fill } else { r.colour })
+            .collect();
         let channels = Channels {
             normal: self.spec.normal.map(|e| Normals::encode(e, &normals)),
             colour: self.spec.colour.map(|e| Colours::encode(e, &colours)),

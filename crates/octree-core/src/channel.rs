@@ -202,7 +202,9 @@ impl Channels {
     }
 
     /// Channels with every element selected by `keep` (leaf indices in
-    /// increasing order), in that order.
+    /// increasing order), in that order. A palette keeps only the colours
+    /// still used, re-encoded exactly as [`Colours::encode`] would encode the
+    /// selected colours, so a selection equals a fresh build of those leaves.
     pub(crate) fn select(&self, keep: &[u32]) -> Channels {
         let pick = |i: &u32| *i as usize;
         Channels {
@@ -213,10 +215,10 @@ impl Channels {
             }),
             colour: self.colour.as_ref().map(|c| match c {
                 Colours::Rgb8(v) => Colours::Rgb8(keep.iter().map(|i| v[pick(i)]).collect()),
-                Colours::Palette { palette, index } => Colours::Palette {
-                    palette: palette.clone(),
-                    index: keep.iter().map(|i| index[pick(i)]).collect(),
-                },
+                Colours::Palette { .. } => {
+                    let kept: Vec<[u8; 3]> = keep.iter().map(|i| c.get(pick(i))).collect();
+                    Colours::encode(ColourEncoding::Palette, &kept)
+                }
             }),
             diffuse: self.diffuse.as_ref().map(|d| keep.iter().map(|i| d[pick(i)]).collect()),
         }
