@@ -158,16 +158,19 @@ impl Solid for Union {
     }
 
     fn surface(&self, b: &Aabb) -> Surface {
-        // The member whose surface passes through the box; the nearest to
-        // the box centre when several do.
-        let mut first = None;
+        // The first member (in member order) that holds the box: the builder
+        // asks this for full cells too (boundary terms take their colour from
+        // it). Else the first whose surface passes through the box. One
+        // classification per member, as in `classify`.
+        let mut first_boundary = None;
         for m in &self.members {
-            if m.classify(b) == Class::Boundary {
-                first = Some(m.surface(b));
-                break;
+            match m.classify(b) {
+                Class::Inside => return m.surface(b),
+                Class::Boundary if first_boundary.is_none() => first_boundary = Some(m),
+                _ => {}
             }
         }
-        first.unwrap_or_else(|| self.members[0].surface(b))
+        first_boundary.unwrap_or(&self.members[0]).surface(b)
     }
 
     fn depth_limit(&self, b: &Aabb) -> Option<u8> {
