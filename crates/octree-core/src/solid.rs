@@ -174,7 +174,21 @@ impl Solid for Union {
     }
 
     fn depth_limit(&self, b: &Aabb) -> Option<u8> {
-        self.members.iter().filter_map(|m| m.depth_limit(b)).max()
+        // Only members that meet the box bound its depth, and one that meets
+        // it without a limit of its own keeps the build depth (`None` is the
+        // deepest). Most unions have no limits at all: skip the classifying.
+        if self.members.iter().all(|m| m.depth_limit(b).is_none()) {
+            return None;
+        }
+        let mut limit = None;
+        for m in &self.members {
+            if m.classify(b) == Class::Outside {
+                continue;
+            }
+            let d = m.depth_limit(b)?;
+            limit = Some(limit.map_or(d, |l: u8| l.max(d)));
+        }
+        limit
     }
 }
 
