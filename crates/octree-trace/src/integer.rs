@@ -538,7 +538,12 @@ pub(crate) fn entry_t(ray: &IndexRay, cell: CellBox) -> f64 {
             t = t.max((plane - o[a]) / d[a]);
         }
     }
-    if ray.start().is_some() { t.max(0.0) } else { t }
+    match ray.start() {
+        // The start is where the ray begins: t = 0 for a ray made from an
+        // origin, later for a ray clipped by coherence.
+        Some(s) => t.max(ray.t_at_main(s as f64)).max(0.0),
+        None => t,
+    }
 }
 
 /// A bound of an interval of the main-axis parameter `t` (0 at the box's
