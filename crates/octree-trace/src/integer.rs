@@ -16,11 +16,15 @@
 //! the depth limit is the cube's (14), not the arithmetic's.
 //!
 //! Widths: the ray's points at the root are `i64` ticks (14 fraction bits per
-//! integer unit; see `ray::FRAC_BITS`). In a box the ray crosses, `A` and `B`
-//! lie in `[-E - 1, 2E + 1]` and `|B - A| <= E + 1` (the main direction has
-//! the largest slope), so in the doubled coordinates of the state-byte test
-//! every numerator is below `2^31` and every product below `2^62`; products
-//! are formed in `i128` anyway, which costs one `mul` on x86-64.
+//! integer unit; see `ray::FRAC_BITS`). `IndexRay` admits points within
+//! `[-2^14, 2 * 2^14]` units on the root planes, so the slope `s` of a
+//! non-main axis against the main axis is at most 3 (at most 1, plus a tick,
+//! for rays made from a direction, whose main axis is the largest). In a box
+//! the ray crosses, `A` and `B` then lie within `(s + 1)E` of the box and
+//! `|B - A| <= sE`, so in the doubled coordinates of the state-byte test every
+//! numerator is below `2^33` and every product below `2^66`: products are
+//! formed in `i128`, which costs one `mul` on x86-64. Nothing in the
+//! traversal needs the main axis to be the largest; only these bounds do.
 //!
 //! # Boundary rule
 //! Cells are half-open `[lo, hi)` in the original frame. Mirroring an axis
@@ -271,8 +275,10 @@ impl Setup {
         let dv = root.b[1] as i128 - root.a[1] as i128;
         let bu = au + du;
         let bv = av + dv;
-        let lim = 2 * E as i128;
-        if [au, av, bu, bv].iter().any(|&x| x < -lim || x > lim + E as i128) {
+        // A crossed cell sees its points within (s + 1)E of itself for a slope
+        // s <= 3 (what `IndexRay` admits); anything farther cannot cross.
+        let lim = 5 * E as i128;
+        if [au, av, bu, bv].iter().any(|&x| x < -lim || x > lim) {
             return None;
         }
         let wo = if root.wo == NO_CLIP {
