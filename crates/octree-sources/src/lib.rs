@@ -1,0 +1,30 @@
+//! # octree-sources
+//!
+//! Data-driven [`Solid`](octree_core::Solid)s for the octree builder: the
+//! importers that turn real data files into something
+//! [`octree_core::build`] can classify.
+//!
+//! - [`pdb`]: molecules from PDB `ATOM`/`HETATM` records as unions of van der
+//!   Waals spheres ([`spheres`]).
+//!
+//! Every importer checks its input once, at load, and reports a typed
+//! [`Error`] that names the file and what is wrong; after that a solid's
+//! `classify` and `surface` cannot fail.
+//!
+//! What this crate must never do: depend on an Octant crate other than
+//! `octree-core`; trace rays, shade or know about pixels; spawn threads; fetch
+//! anything over a network; answer `Inside` or `Outside` for a box it is not
+//! sure of (classification is conservative and monotone, see
+//! [`octree_core::Solid`]); panic on bad input files.
+
+#![forbid(unsafe_code)]
+// Per-axis loops `for a in 0..3` index several arrays (min, max, centre) in step.
+#![allow(clippy::needless_range_loop)]
+
+pub mod error;
+pub mod pdb;
+pub mod spheres;
+#[cfg(test)]
+mod testing;
+
+pub use error::{Error, ErrorKind};

@@ -1,0 +1,322 @@
+//! A union of balls with a bounding-volume hierarchy: the solid behind
+//! molecules and explicit sphere lists.
+//!
+//! Classification is exact for single balls and conservative for the union:
+//! `Inside` when one ball holds the whole box, `Outside` when no ball meets
+//! its interior. A box covered only by several balls together stays
+//! `Boundary` (at the build depth that is at most a thin seam deep inside).
+//!
+//! Not here: reading files (see `pdb`).
+
+use octree_core::{Aabb, Class, Solid, Surface};
+
+use crate::error::{Error, ErrorKind};
+
+/// One ball of a [`SphereSet`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ball {
+    /// Centre, world units.
+    pub centre: [f64; 3],
+    /// Radius, world units (> 0).
+    pub radius: f64,
+    /// Colour of its surface.
+    pub colour: [u8; 3],
+}
+
+/// A node of the hierarchy: a leaf when `count > 0` (balls
+/// `order[first..first + count]`), otherwise an inner node whose children are
+/// nodes `first` and `first + 1`.
+#[derive(Clone, Copy, Debug)]
+struct BvhNode {
+    aabb: Aabb,
+    first: u32,
+    count: u32,
+}
+
+/// Most balls in one leaf of the hierarchy.
+const LEAF_SIZE: usize = 4;
+
+/// The union of a non-empty set of balls.
+///
+/// Invariants (enforced by [`SphereSet::new`]): at least one ball; every
+/// centre finite and every radius finite and positive; node 0 is the root and
+/// every node's box holds all of its balls.
+#[derive(Clone, Debug)]
+pub struct SphereSet {
+    balls: Vec<Ball>,
+    order: Vec<u32>,
+    nodes: Vec<BvhNode>,
+    max_radius: f64,
+}
+
+impl SphereSet {
+    /// The union of `balls`, with its hierarchy. O(n log n).
+    ///
+    /// # Errors
+    /// `ErrorKind::Empty` for no balls, `ErrorKind::Options` for a non-finite
+    /// centre or a radius that is not finite and positive (naming the ball).
+    pub fn new(balls: Vec<Ball>) -> Result<SphereSet, Error> {
+        const NAME: &str = "<spheres>";
+        if balls.is_empty() {
+            return Err(Error::new(NAME, ErrorKind::Empty("no spheres".into())));
+        }
+        for (i, b) in balls.iter().enumerate() {
+            if !(b.centre.iter().all(|c| c.is_finite()) && b.radius.is_finite() && b.radius > 0.0) {
+                return Err(Error::new(
+                    NAME,
+                    ErrorKind::Options(format!("sphere {i}: centre {:?}, radius {}", b.centre, b.radius)),
+                ));
+            }
+        }
+        let max_radius = balls.iter().map(|b| b.radius).fold(0.0, f64::max);
+        let mut set = SphereSet {
+            order: (0..balls.len() as u32).collect(),
+            balls,
+            nodes: Vec::new(),
+            max_radius,
+        };
+        set.nodes.push(BvhNode {
+            aabb: Aabb::new([0.0; 3], [0.0; 3]),
+            first: 0,
+            count: 0,
+        });
+        let n = set.balls.len();
+        set.split(0, 0, n);
+        Ok(set)
+    }
+
+    /// The balls, in the order given.
+    pub fn balls(&self) -> &[Ball] {
+        &self.balls
+    }
+
+    fn ball_box(b: &Ball) -> Aabb {
+        let r = b.radius;
+        let c = b.centre;
+        Aabb::new([c[0] - r, c[1] - r, c[2] - r], [c[0] + r, c[1] + r, c[2] + r])
+    }
+
+    /// Fill node `node` with balls `order[lo..hi]`, splitting at the median
+    /// of the longest axis of their centres.
+    fn split(&mut self, node: usize, lo: usize, hi: usize) {
+        let mut aabb = Self::ball_box(&self.balls[self.order[lo] as usize]);
+        let mut cmin = [f64::INFINITY; 3];
+        let mut cmax = [f64::NEG_INFINITY; 3];
+        for &i in &self.order[lo..hi] {
+            let b = &self.balls[i as usize];
+            let bb = Self::ball_box(b);
+            for a in 0..3 {
+                aabb.min[a] = aabb.min[a].min(bb.min[a]);
+                aabb.max[a] = aabb.max[a].max(bb.max[a]);
+                cmin[a] = cmin[a].min(b.centre[a]);
+                cmax[a] = cmax[a].max(b.centre[a]);
+            }
+        }
+        self.nodes[node].aabb = aabb;
+        if hi - lo <= LEAF_SIZE {
+            self.nodes[node].first = lo as u32;
+            self.nodes[node].count = (hi - lo) as u32;
+            return;
+        }
+        let axis = (0..3)
+            .max_by(|&a, &b| (cmax[a] - cmin[a]).total_cmp(&(cmax[b] - cmin[b])))
+            .unwrap_or(0);
+        let mid = (lo + hi) / 2;
+        let balls = &self.balls;
+        self.order[lo..hi].select_nth_unstable_by(mid - lo, |&i, &j| {
+            balls[i as usize].centre[axis].total_cmp(&balls[j as usize].centre[axis])
+        });
+        let left = self.nodes.len();
+        let blank = self.nodes[node];
+        self.nodes.push(blank);
+        self.nodes.push(blank);
+        self.nodes[node].first = left as u32;
+        self.nodes[node].count = 0;
+        self.split(left, lo, mid);
+        self.split(left + 1, mid, hi);
+    }
+
+    /// The ball whose surface is nearest to `p` in the signed sense
+    /// (`|p - c| - r` smallest), with that signed distance.
+    fn nearest(&self, p: [f64; 3]) -> (usize, f64) {
+        let mut best = (self.order[0] as usize, f64::INFINITY);
+        let mut stack = vec![0usize];
+        while let Some(n) = stack.pop() {
+            let node = self.nodes[n];
+            let d = box_dist(&node.aabb, p);
+            // Every ball lies inside its node's box, so its signed distance is
+            // at least the distance to the box (or -max_radius when p is in it).
+            let bound = if d > 0.0 { d } else { -self.max_radius };
+            if bound >= best.1 {
+                continue;
+            }
+            if node.count > 0 {
+                for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
+                    let b = &self.balls[i as usize];
+                    let sd = dist(p, b.centre) - b.radius;
+                    if sd < best.1 {
+                        best = (i as usize, sd);
+                    }
+                }
+            } else {
+                stack.push(node.first as usize);
+                stack.push(node.first as usize + 1);
+            }
+        }
+        best
+    }
+}
+
+fn dist(p: [f64; 3], q: [f64; 3]) -> f64 {
+    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+}
+
+/// Euclidean distance from `p` to a closed box (0 inside).
+fn box_dist(b: &Aabb, p: [f64; 3]) -> f64 {
+    let mut s = 0.0;
+    for a in 0..3 {
+        let d = (b.min[a] - p[a]).max(p[a] - b.max[a]).max(0.0);
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// Squared distances from `c` to the nearest and farthest points of `b`.
+fn dist2_range(c: [f64; 3], b: &Aabb) -> (f64, f64) {
+    let mut near = 0.0;
+    let mut far = 0.0;
+    for a in 0..3 {
+        let dn = (b.min[a] - c[a]).max(c[a] - b.max[a]).max(0.0);
+        let df = (c[a] - b.min[a]).abs().max((b.max[a] - c[a]).abs());
+        near += dn * dn;
+        far += df * df;
+    }
+    (near, far)
+}
+
+fn boxes_overlap(a: &Aabb, b: &Aabb) -> bool {
+    (0..3).all(|k| a.min[k] <= b.max[k] && b.min[k] <= a.max[k])
+}
+
+impl Solid for SphereSet {
+    fn bounds(&self) -> Aabb {
+        self.nodes[0].aabb
+    }
+
+    /// O(log n + k) for a box that meets k leaves; a box too big to fit in
+    /// any ball stops at the first ball that meets it.
+    fn classify(&self, b: &Aabb) -> Class {
+        let diag2: f64 = (0..3).map(|a| (b.max[a] - b.min[a]).powi(2)).sum();
+        // A box whose diagonal exceeds every diameter cannot be inside a ball.
+        let can_be_inside = diag2 < 4.0 * self.max_radius * self.max_radius;
+        let mut hit = false;
+        let mut stack = vec![0usize];
+        while let Some(n) = stack.pop() {
+            let node = self.nodes[n];
+            if !boxes_overlap(&node.aabb, b) {
+                continue;
+            }
+            if node.count == 0 {
+                stack.push(node.first as usize);
+                stack.push(node.first as usize + 1);
+                continue;
+            }
+            for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
+                let ball = &self.balls[i as usize];
+                let (near, far) = dist2_range(ball.centre, b);
+                let r2 = ball.radius * ball.radius;
+                if far < r2 {
+                    return Class::Inside;
+                }
+                if near < r2 {
+                    if !can_be_inside {
+                        return Class::Boundary;
+                    }
+                    hit = true;
+                }
+            }
+        }
+        if hit { Class::Boundary } else { Class::Outside }
+    }
+
+    /// The exact normal of the ball whose surface passes nearest to the box
+    /// centre, and that ball's colour.
+    fn surface(&self, b: &Aabb) -> Surface {
+        let p = [0, 1, 2].map(|a| (b.min[a] + b.max[a]) * 0.5);
+        let (i, _) = self.nearest(p);
+        let ball = &self.balls[i];
+        Surface {
+            normal: octree_core::solid::normalise([0, 1, 2].map(|a| p[a] - ball.centre[a])),
+            colour: ball.colour,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(s: &mut u64) -> f64 {
+        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*s >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn random_set(n: usize, seed: u64) -> SphereSet {
+        let mut s = seed;
+        let balls = (0..n)
+            .map(|_| Ball {
+                centre: [lcg(&mut s) * 10.0, lcg(&mut s) * 10.0, lcg(&mut s) * 10.0],
+                radius: 0.5 + lcg(&mut s),
+                colour: [1, 2, 3],
+            })
+            .collect();
+        SphereSet::new(balls).unwrap()
+    }
+
+    fn inside(set: &SphereSet, p: [f64; 3]) -> bool {
+        set.balls().iter().any(|b| dist(p, b.centre) < b.radius)
+    }
+
+    #[test]
+    fn classify_is_conservative() {
+        let set = random_set(60, 7);
+        crate::testing::check_conservative(&set, |p| inside(&set, p), 5, 3);
+    }
+
+    #[test]
+    fn nearest_matches_brute_force() {
+        let set = random_set(200, 3);
+        let mut s = 99;
+        for _ in 0..200 {
+            let p = [
+                lcg(&mut s) * 12.0 - 1.0,
+                lcg(&mut s) * 12.0 - 1.0,
+                lcg(&mut s) * 12.0 - 1.0,
+            ];
+            let (_, d) = set.nearest(p);
+            let want = set
+                .balls()
+                .iter()
+                .map(|b| dist(p, b.centre) - b.radius)
+                .fold(f64::INFINITY, f64::min);
+            assert!((d - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rejects_bad_balls() {
+        assert!(matches!(
+            SphereSet::new(vec![]).unwrap_err().kind(),
+            ErrorKind::Empty(_)
+        ));
+        let bad = Ball {
+            centre: [0.0, f64::NAN, 0.0],
+            radius: 1.0,
+            colour: [0; 3],
+        };
+        assert!(matches!(
+            SphereSet::new(vec![bad]).unwrap_err().kind(),
+            ErrorKind::Options(_)
+        ));
+    }
+}
