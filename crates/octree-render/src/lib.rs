@@ -1,7 +1,41 @@
 //! # octree-render
 //!
-//! Camera, shading, pixel schedulers, parallel frames and images.
+//! Everything between a traced ray and a picture: the camera (central
+//! projection, one primary ray per pixel centre), shading (Lambert plus
+//! ambient from stored normals, or from a precomputed diffuse channel: the
+//! paper's two lighting modes), the pixel-scheduler interface that coherence
+//! schedules plug into ([`Schedule`], with [`FullSchedule`] as full tracing),
+//! parallel frames on a local thread pool, frame statistics, the paper's
+//! back-to-front direct renderer for comparison, frame comparison (differing
+//! pixels, PSNR) and atomic image output.
 //!
-//! What this crate must never do: change a traversal's result; load scene
-//! files.
+//! Determinism: a frame is the same bit for bit whatever the thread count,
+//! because the image is cut into a fixed grid of tiles and each tile's work
+//! depends only on that tile.
+//!
+//! What this crate must never do: change a traversal's result (every hit it
+//! shades comes from `octree_trace`), load scene files (that is
+//! `octree-scene`), or print: it returns values and errors, callers report.
 #![forbid(unsafe_code)]
+
+pub mod camera;
+pub mod compare;
+pub mod direct;
+pub mod error;
+mod math;
+pub mod output;
+pub mod render;
+pub mod schedule;
+pub mod shade;
+
+pub use camera::{Camera, MAX_IMAGE_SIDE};
+pub use compare::{Comparison, compare, compare_rgb};
+pub use direct::render_direct;
+pub use error::{RenderError, RenderErrorKind};
+pub use output::{write_atomic, write_depth, write_ids, write_png};
+pub use render::{FrameStats, RenderOptions, RenderProgress, RenderedFrame, render, render_with_progress};
+pub use schedule::{
+    FrameContext, FullSchedule, MISS, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut, TileStats,
+    TraceOrigin,
+};
+pub use shade::{Light, Lighting, Lights, MAX_LIGHTS, Shading, entry_face_normal, precompute_diffuse};

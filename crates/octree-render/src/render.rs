@@ -1,0 +1,351 @@
+//! Frames: run a [`Schedule`] over the tile grid on a local thread pool,
+//! assemble the image and its optional depth and hit-leaf buffers, and count
+//! and time the work.
+//!
+//! Timing covers tracing, shading and assembly; it excludes building the
+//! thread pool and counting effective rays (a property of the view, counted
+//! afterwards so every schedule reports the same number).
+//!
+//! Not here: the per-pixel decisions (see `schedule`), files (see `output`).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use octree_core::Tree;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::camera::Camera;
+use crate::error::{RenderError, RenderErrorKind};
+use crate::schedule::{FrameContext, Provenance, Schedule, Tile, TileOut, TileStats};
+use crate::shade::Shading;
+
+/// How to run a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Worker threads of the frame's own pool; 0 = one per available core.
+    /// The image does not depend on it.
+    pub threads: usize,
+    /// Keep the per-pixel hit distance.
+    pub want_depth: bool,
+    /// Keep the per-pixel hit leaf id.
+    pub want_ids: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> RenderOptions {
+        RenderOptions {
+            threads: 0,
+            want_depth: false,
+            want_ids: false,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// The thread count this resolves to (at least 1).
+    pub fn resolved_threads(&self) -> usize {
+        if self.threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            self.threads
+        }
+    }
+}
+
+/// Progress of a frame: `done` of `total` tiles finished.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderProgress {
+    /// Tiles finished.
+    pub done: u64,
+    /// All tiles.
+    pub total: u64,
+}
+
+/// Counters and timing of one frame (what `octree render --stats` prints,
+/// and `--json` serialises).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FrameStats {
+    /// The schedule (`"full"`, ...) or `"direct"`.
+    pub schedule: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Pixels in the frame.
+    pub pixels: u64,
+    /// Traversals started, from the root or a fork node.
+    pub rays: u64,
+    /// Traversals started at the root (including fallbacks).
+    pub root_traces: u64,
+    /// Traversals restarted at a fork node.
+    pub fork_restarts: u64,
+    /// Restarts that found nothing and were traced again from the root.
+    pub fallbacks: u64,
+    /// Pixels filled by interpolation, not traced.
+    pub interpolated: u64,
+    /// Pixels whose ray meets the scene box (the paper's effective rays).
+    pub effective_rays: u64,
+    /// Pixels showing a hit.
+    pub hits: u64,
+    /// Intermediate nodes visited by all traversals.
+    pub nodes_visited: u64,
+    /// Leaves tested by all traversals.
+    pub leaves_tested: u64,
+    /// `nodes_visited / rays` (0 without rays).
+    pub nodes_per_ray: f64,
+    /// Leaves drawn (the direct renderer only; 0 for ray casting).
+    pub leaves_drawn: u64,
+    /// Wall-clock seconds for the frame.
+    pub seconds: f64,
+    /// Microseconds per traversal (0 without rays).
+    pub us_per_ray: f64,
+    /// Microseconds per effective ray: the paper's per-ray figure.
+    pub us_per_effective_ray: f64,
+}
+
+impl FrameStats {
+    /// Fill the derived ratios from the counts and `seconds`.
+    pub(crate) fn finish(&mut self) {
+        let ratio = |a: f64, b: u64| if b == 0 { 0.0 } else { a / b as f64 };
+        self.nodes_per_ray = ratio(self.nodes_visited as f64, self.rays);
+        self.us_per_ray = ratio(self.seconds * 1e6, self.rays);
+        self.us_per_effective_ray = ratio(self.seconds * 1e6, self.effective_rays);
+    }
+
+    fn from_tiles(t: &TileStats) -> FrameStats {
+        FrameStats {
+            rays: t.root_traces + t.fork_restarts,
+            root_traces: t.root_traces,
+            fork_restarts: t.fork_restarts,
+            fallbacks: t.fallbacks,
+            interpolated: t.interpolated,
+            hits: t.hits,
+            nodes_visited: t.nodes_visited,
+            leaves_tested: t.leaves_tested,
+            ..FrameStats::default()
+        }
+    }
+}
+
+/// A finished frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderedFrame {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// RGB8, row-major from the top-left, `3 * width * height` bytes.
+    pub rgb: Vec<u8>,
+    /// Hit distance per pixel (world units from the eye; `f32::INFINITY` for
+    /// a miss), when asked for.
+    pub depth: Option<Vec<f32>>,
+    /// Hit leaf index per pixel (`MISS` = `u32::MAX` for a miss), when asked
+    /// for.
+    pub ids: Option<Vec<u32>>,
+    /// How each pixel was computed.
+    pub how: Vec<Provenance>,
+    /// Counters and timing.
+    pub stats: FrameStats,
+}
+
+impl RenderedFrame {
+    /// Colour of pixel `(px, py)`.
+    pub fn pixel(&self, px: u32, py: u32) -> [u8; 3] {
+        let i = 3 * (py as usize * self.width as usize + px as usize);
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+}
+
+/// Render one frame of `tree` seen by `camera` with `schedule`.
+///
+/// # Errors
+/// `RenderErrorKind::Tree` when the shading needs a channel the tree lacks;
+/// `RenderErrorKind::Options` when the thread pool cannot be built.
+pub fn render(
+    tree: &Tree,
+    camera: &Camera,
+    shading: &Shading,
+    schedule: &dyn Schedule,
+    opts: &RenderOptions,
+) -> Result<RenderedFrame, RenderError> {
+    render_with_progress(tree, camera, shading, schedule, opts, &|_| {})
+}
+
+/// As [`render`], calling `progress` (from worker threads) as tiles finish.
+///
+/// # Errors
+/// As [`render`].
+pub fn render_with_progress(
+    tree: &Tree,
+    camera: &Camera,
+    shading: &Shading,
+    schedule: &dyn Schedule,
+    opts: &RenderOptions,
+    progress: &(dyn Fn(RenderProgress) + Sync),
+) -> Result<RenderedFrame, RenderError> {
+    shading.check(tree)?;
+    let threads = opts.resolved_threads();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| RenderError::new(RenderErrorKind::Options(format!("cannot start {threads} threads: {e}"))))?;
+    let ctx = FrameContext::new(tree, camera, shading);
+    let (w, h) = (camera.width(), camera.height());
+    let tiles = Tile::grid(w, h, schedule.tile_size());
+    let total = tiles.len() as u64;
+    let done = AtomicU64::new(0);
+
+    let start = Instant::now();
+    let outs: Vec<TileOut> = pool.install(|| {
+        tiles
+            .par_iter()
+            .map(|&tile| {
+                let mut out = TileOut::new(tile, shading.background);
+                schedule.render_tile(&ctx, tile, &mut out);
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                progress(RenderProgress { done: d, total });
+                out
+            })
+            .collect()
+    });
+    let n = w as usize * h as usize;
+    let mut rgb = vec![0u8; 3 * n];
+    let mut depth = opts.want_depth.then(|| vec![f32::INFINITY; n]);
+    let mut ids = opts.want_ids.then(|| vec![crate::MISS; n]);
+    let mut how = vec![Provenance::NotWritten; n];
+    let mut sums = TileStats::default();
+    for out in &outs {
+        let t = out.tile();
+        let (c, l, d, p) = out.buffers();
+        for row in 0..t.height as usize {
+            let src = row * t.width as usize;
+            let dst = (t.y0 as usize + row) * w as usize + t.x0 as usize;
+            let len = t.width as usize;
+            for (k, col) in c[src..src + len].iter().enumerate() {
+                rgb[3 * (dst + k)..3 * (dst + k) + 3].copy_from_slice(col);
+            }
+            how[dst..dst + len].copy_from_slice(&p[src..src + len]);
+            if let Some(ids) = &mut ids {
+                ids[dst..dst + len].copy_from_slice(&l[src..src + len]);
+            }
+            if let Some(depth) = &mut depth {
+                depth[dst..dst + len].copy_from_slice(&d[src..src + len]);
+            }
+        }
+        sums.add(out.stats());
+    }
+    let seconds = start.elapsed().as_secs_f64();
+
+    let mut stats = FrameStats::from_tiles(&sums);
+    stats.schedule = schedule.name().to_string();
+    stats.width = w;
+    stats.height = h;
+    stats.threads = threads;
+    stats.pixels = n as u64;
+    stats.seconds = seconds;
+    stats.effective_rays = pool.install(|| count_effective(&ctx));
+    stats.finish();
+    Ok(RenderedFrame {
+        width: w,
+        height: h,
+        rgb,
+        depth,
+        ids,
+        how,
+        stats,
+    })
+}
+
+/// Pixels whose ray meets the scene box (in parallel, by rows).
+pub(crate) fn count_effective(ctx: &FrameContext<'_>) -> u64 {
+    let cam = ctx.camera();
+    (0..cam.height())
+        .into_par_iter()
+        .map(|py| (0..cam.width()).filter(|&px| ctx.is_effective(px, py)).count() as u64)
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::FullSchedule;
+    use octree_core::{BuildOptions, ChannelSpec, ColourEncoding, NormalEncoding, Sphere, build};
+
+    fn sphere_tree() -> Tree {
+        let s = Sphere {
+            centre: [0.0; 3],
+            radius: 1.0,
+            colour: [200, 80, 40],
+        };
+        let opts = BuildOptions {
+            depth: 6,
+            channels: ChannelSpec {
+                normal: Some(NormalEncoding::Oct16),
+                colour: Some(ColourEncoding::Rgb8),
+                diffuse: false,
+            },
+            ..BuildOptions::default()
+        };
+        build(&s, &opts, &|_| {}).unwrap()
+    }
+
+    #[test]
+    fn frame_is_identical_for_any_thread_count() {
+        let tree = sphere_tree();
+        let cam = Camera::new([0.3, 0.4, 3.0], [0.0; 3], [0.0, 1.0, 0.0], 50.0, 97, 61).unwrap();
+        let shading = Shading::default();
+        let frames: Vec<RenderedFrame> = [1, 2, 4]
+            .iter()
+            .map(|&threads| {
+                let opts = RenderOptions {
+                    threads,
+                    want_depth: true,
+                    want_ids: true,
+                };
+                render(&tree, &cam, &shading, &FullSchedule, &opts).unwrap()
+            })
+            .collect();
+        for f in &frames[1..] {
+            assert_eq!(f.rgb, frames[0].rgb);
+            assert_eq!(f.ids, frames[0].ids);
+            assert_eq!(
+                f.depth
+                    .as_ref()
+                    .map(|d| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
+                frames[0]
+                    .depth
+                    .as_ref()
+                    .map(|d| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            );
+            assert_eq!(f.how, frames[0].how);
+            assert_eq!(f.stats.nodes_visited, frames[0].stats.nodes_visited);
+        }
+        let s = &frames[0].stats;
+        assert_eq!(s.pixels, 97 * 61);
+        assert_eq!(s.rays, s.pixels);
+        assert!(s.effective_rays > 0 && s.effective_rays <= s.pixels);
+        assert!(frames[0].how.iter().all(|&h| h == Provenance::Traced));
+    }
+
+    #[test]
+    fn precomputed_needs_diffuse_and_matches_normals_mode() {
+        let mut tree = sphere_tree();
+        let cam = Camera::new([0.0, 0.0, 3.0], [0.0; 3], [0.0, 1.0, 0.0], 50.0, 40, 30).unwrap();
+        let normals = Shading::default();
+        let pre = Shading {
+            lighting: crate::Lighting::Precomputed,
+            ..Shading::default()
+        };
+        let opts = RenderOptions::default();
+        assert!(render(&tree, &cam, &pre, &FullSchedule, &opts).is_err());
+        crate::precompute_diffuse(&mut tree, &pre.lights).unwrap();
+        let a = render(&tree, &cam, &normals, &FullSchedule, &opts).unwrap();
+        let b = render(&tree, &cam, &pre, &FullSchedule, &opts).unwrap();
+        let c = crate::compare(&a, &b).unwrap();
+        // Quantising the intensity to 8 bits moves a channel by at most 1.
+        assert!(c.max_channel_diff <= 1, "{c:?}");
+    }
+}

@@ -1,0 +1,439 @@
+//! The pixel-scheduler interface: how a frame's pixels get their hits.
+//!
+//! The renderer cuts the image into a fixed grid of [`Tile`]s (the size is
+//! the schedule's choice, see [`Schedule::tile_size`]) and hands each tile,
+//! on some worker thread, to [`Schedule::render_tile`] with a shared
+//! [`FrameContext`] and the tile's own [`TileOut`]. A schedule decides, pixel
+//! by pixel, whether to trace fully from the root
+//! ([`FrameContext::trace_pixel`]), to restart from a fork node (it builds
+//! the ray with [`FrameContext::pixel_ray`] and calls
+//! `octree_trace::trace_from` itself), or to fill a pixel by interpolation;
+//! it writes every pixel of its tile and records every traversal it makes.
+//!
+//! Determinism contract: a schedule's output for a tile must depend only on
+//! the tile (not on other tiles, thread identity or timing), so frames are
+//! bit-identical for any thread count. State carried between pixels (path
+//! caches) lives inside one `render_tile` call.
+//!
+//! [`FullSchedule`], full tracing, is the first schedule; the coherence
+//! schedules of `octree-coherence` come later.
+//!
+//! Not here: threads and timing (see `render`), shading rules (see `shade`).
+
+use octree_core::{ROOT_EDGE, Tree};
+use octree_trace::{Hit, IndexRay, Stats, WorldRay};
+
+use crate::camera::Camera;
+use crate::math::slab_entry;
+use crate::shade::Shading;
+
+/// Hit-leaf id of a pixel whose ray hits nothing.
+pub const MISS: u32 = u32::MAX;
+
+/// A rectangle of pixels: columns `x0 .. x0 + width`, rows `y0 .. y0 + height`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Tile {
+    /// First column.
+    pub x0: u32,
+    /// First row (row 0 is the top of the image).
+    pub y0: u32,
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+}
+
+impl Tile {
+    /// Whether pixel `(px, py)` lies in this tile.
+    #[inline]
+    pub fn contains(&self, px: u32, py: u32) -> bool {
+        px >= self.x0 && px - self.x0 < self.width && py >= self.y0 && py - self.y0 < self.height
+    }
+
+    /// Number of pixels.
+    pub fn n_pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// The fixed grid of tiles of `size` covering a `width x height` image,
+    /// row-major from the top left; tiles on the right and bottom edges are
+    /// clipped. A zero size component counts as the whole image side.
+    pub fn grid(width: u32, height: u32, size: [u32; 2]) -> Vec<Tile> {
+        let tw = if size[0] == 0 { width } else { size[0].min(width) };
+        let th = if size[1] == 0 { height } else { size[1].min(height) };
+        let mut tiles = Vec::new();
+        let mut y0 = 0;
+        while y0 < height {
+            let mut x0 = 0;
+            while x0 < width {
+                tiles.push(Tile {
+                    x0,
+                    y0,
+                    width: tw.min(width - x0),
+                    height: th.min(height - y0),
+                });
+                x0 += tw;
+            }
+            y0 += th;
+        }
+        tiles
+    }
+}
+
+/// How a pixel got its value (kept per pixel for checking and statistics).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Provenance {
+    /// The schedule never wrote this pixel (a schedule bug; shown as
+    /// background).
+    #[default]
+    NotWritten = 0,
+    /// Traced in full from the root.
+    Traced = 1,
+    /// Traced from a fork node of a common path.
+    Restarted = 2,
+    /// A restart found nothing in the fork subtree; traced again from the root.
+    FellBack = 3,
+    /// Filled by interpolating neighbours (colour coherence); not traced.
+    Interpolated = 4,
+    /// Drawn by the back-to-front direct renderer (no ray traced).
+    Drawn = 5,
+}
+
+/// Where a traversal started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TraceOrigin {
+    /// At the root.
+    Root,
+    /// At a fork node.
+    Fork,
+}
+
+/// A pixel's primary ray, in both frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelRay {
+    /// World units, unit direction: `t` is the distance from the eye.
+    pub world: WorldRay,
+    /// The tree's integer frame, same `t`; `None` if the conversion rejected
+    /// the ray (a direction that underflows in the frame): such a pixel
+    /// shows the background.
+    pub index: Option<IndexRay>,
+}
+
+/// The outcome of one traversal for one pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelResult {
+    /// The ray traced.
+    pub ray: PixelRay,
+    /// The first leaf hit, if any.
+    pub hit: Option<Hit>,
+    /// The traversal's counters.
+    pub stats: Stats,
+}
+
+/// One finished pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pixel {
+    /// RGB colour.
+    pub colour: [u8; 3],
+    /// Hit leaf index, or [`MISS`].
+    pub leaf: u32,
+    /// Hit distance from the eye (world units), `f32::INFINITY` for a miss.
+    pub depth: f32,
+    /// How the pixel was computed.
+    pub how: Provenance,
+}
+
+/// Counters of one tile (summed over the frame).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TileStats {
+    /// Traversals started at the root (including fallbacks).
+    pub root_traces: u64,
+    /// Traversals started at a fork node.
+    pub fork_restarts: u64,
+    /// Pixels whose restart failed and which were traced again from the root.
+    pub fallbacks: u64,
+    /// Pixels filled by interpolation.
+    pub interpolated: u64,
+    /// Pixels whose value is a hit.
+    pub hits: u64,
+    /// Intermediate nodes visited, over all traversals.
+    pub nodes_visited: u64,
+    /// Leaves tested, over all traversals.
+    pub leaves_tested: u64,
+}
+
+impl TileStats {
+    /// Add another tile's counters.
+    pub fn add(&mut self, o: &TileStats) {
+        self.root_traces += o.root_traces;
+        self.fork_restarts += o.fork_restarts;
+        self.fallbacks += o.fallbacks;
+        self.interpolated += o.interpolated;
+        self.hits += o.hits;
+        self.nodes_visited += o.nodes_visited;
+        self.leaves_tested += o.leaves_tested;
+    }
+}
+
+/// What a tile's schedule writes: per-pixel colour, hit leaf, depth and
+/// provenance (row-major within the tile), and counters.
+#[derive(Clone, Debug)]
+pub struct TileOut {
+    tile: Tile,
+    colour: Vec<[u8; 3]>,
+    leaf: Vec<u32>,
+    depth: Vec<f32>,
+    how: Vec<Provenance>,
+    stats: TileStats,
+}
+
+impl TileOut {
+    /// Empty buffers for `tile`, every pixel [`Provenance::NotWritten`].
+    pub fn new(tile: Tile, background: [u8; 3]) -> TileOut {
+        let n = tile.n_pixels();
+        TileOut {
+            tile,
+            colour: vec![background; n],
+            leaf: vec![MISS; n],
+            depth: vec![f32::INFINITY; n],
+            how: vec![Provenance::NotWritten; n],
+            stats: TileStats::default(),
+        }
+    }
+
+    /// The tile.
+    pub fn tile(&self) -> Tile {
+        self.tile
+    }
+
+    /// Buffer index of image pixel `(px, py)`.
+    ///
+    /// # Panics
+    /// If the pixel is outside the tile.
+    #[inline]
+    fn index(&self, px: u32, py: u32) -> usize {
+        assert!(
+            self.tile.contains(px, py),
+            "pixel ({px}, {py}) is outside {:?}",
+            self.tile
+        );
+        (py - self.tile.y0) as usize * self.tile.width as usize + (px - self.tile.x0) as usize
+    }
+
+    /// Count one traversal (call once per `trace` or `trace_from`).
+    #[inline]
+    pub fn record(&mut self, res: &PixelResult, origin: TraceOrigin) {
+        match origin {
+            TraceOrigin::Root => self.stats.root_traces += 1,
+            TraceOrigin::Fork => self.stats.fork_restarts += 1,
+        }
+        self.stats.nodes_visited += res.stats.nodes_visited;
+        self.stats.leaves_tested += res.stats.leaves_tested;
+    }
+
+    /// Set image pixel `(px, py)` (in image coordinates, inside the tile).
+    /// Counts hits, fallbacks and interpolations from `pixel`.
+    ///
+    /// # Panics
+    /// If the pixel is outside the tile.
+    #[inline]
+    pub fn write(&mut self, px: u32, py: u32, pixel: Pixel) {
+        let i = self.index(px, py);
+        self.colour[i] = pixel.colour;
+        self.leaf[i] = pixel.leaf;
+        self.depth[i] = pixel.depth;
+        self.how[i] = pixel.how;
+        if pixel.leaf != MISS {
+            self.stats.hits += 1;
+        }
+        match pixel.how {
+            Provenance::FellBack => self.stats.fallbacks += 1,
+            Provenance::Interpolated => self.stats.interpolated += 1,
+            _ => {}
+        }
+    }
+
+    /// Record `res` as one traversal from the root (or from a fork node when
+    /// `how` is [`Provenance::Restarted`]) and write its shaded pixel.
+    #[inline]
+    pub fn put(&mut self, ctx: &FrameContext<'_>, px: u32, py: u32, res: &PixelResult, how: Provenance) {
+        let origin = if how == Provenance::Restarted {
+            TraceOrigin::Fork
+        } else {
+            TraceOrigin::Root
+        };
+        self.record(res, origin);
+        self.write(px, py, ctx.resolve(res, how));
+    }
+
+    /// Colour written at `(px, py)` so far.
+    pub fn colour(&self, px: u32, py: u32) -> [u8; 3] {
+        self.colour[self.index(px, py)]
+    }
+
+    /// Hit leaf written at `(px, py)` so far ([`MISS`] if none).
+    pub fn leaf(&self, px: u32, py: u32) -> u32 {
+        self.leaf[self.index(px, py)]
+    }
+
+    /// Provenance of `(px, py)` so far.
+    pub fn how(&self, px: u32, py: u32) -> Provenance {
+        self.how[self.index(px, py)]
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> &TileStats {
+        &self.stats
+    }
+
+    /// The buffers, row-major within the tile: (colour, leaf, depth, how).
+    pub(crate) fn buffers(&self) -> (&[[u8; 3]], &[u32], &[f32], &[Provenance]) {
+        (&self.colour, &self.leaf, &self.depth, &self.how)
+    }
+}
+
+/// What every tile of a frame shares: the tree, the camera, the shading.
+#[derive(Clone, Copy)]
+pub struct FrameContext<'a> {
+    tree: &'a Tree,
+    camera: &'a Camera,
+    shading: &'a Shading,
+}
+
+impl<'a> FrameContext<'a> {
+    /// A context. The shading must have passed [`Shading::check`] for `tree`.
+    pub fn new(tree: &'a Tree, camera: &'a Camera, shading: &'a Shading) -> FrameContext<'a> {
+        FrameContext { tree, camera, shading }
+    }
+
+    /// The tree.
+    pub fn tree(&self) -> &'a Tree {
+        self.tree
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &'a Camera {
+        self.camera
+    }
+
+    /// The shading.
+    pub fn shading(&self) -> &'a Shading {
+        self.shading
+    }
+
+    /// The primary ray of pixel `(px, py)` in world and integer frames. O(1).
+    #[inline]
+    pub fn pixel_ray(&self, px: u32, py: u32) -> PixelRay {
+        let world = self.camera.ray(px, py);
+        PixelRay {
+            world,
+            index: world.to_index(self.tree.frame()).ok(),
+        }
+    }
+
+    /// Trace pixel `(px, py)` in full from the root with `octree_trace::trace`.
+    /// Does not record anything: pass the result to [`TileOut::put`].
+    #[inline]
+    pub fn trace_pixel(&self, px: u32, py: u32) -> PixelResult {
+        let ray = self.pixel_ray(px, py);
+        let mut stats = Stats::default();
+        let hit = ray
+            .index
+            .as_ref()
+            .and_then(|r| octree_trace::trace(self.tree, r, &mut stats));
+        PixelResult { ray, hit, stats }
+    }
+
+    /// The shaded pixel for a traversal's result.
+    #[inline]
+    pub fn resolve(&self, res: &PixelResult, how: Provenance) -> Pixel {
+        match (&res.hit, &res.ray.index) {
+            (Some(h), Some(r)) => Pixel {
+                colour: self
+                    .shading
+                    .shade_leaf(self.tree, h.leaf, h.kind, &h.cell, r.origin(), r.dir()),
+                leaf: h.leaf,
+                depth: h.t as f32,
+                how,
+            },
+            _ => Pixel {
+                colour: self.shading.background,
+                leaf: MISS,
+                depth: f32::INFINITY,
+                how,
+            },
+        }
+    }
+
+    /// Whether pixel `(px, py)`'s ray meets the scene box (the closed root
+    /// cube) at some `t >= 0`: an *effective ray* of the paper's Table 1.
+    pub fn is_effective(&self, px: u32, py: u32) -> bool {
+        let r = self.camera.ray(px, py);
+        let f = self.tree.frame();
+        let o = f.to_integer(r.origin());
+        let d = r.dir().map(|c| c * f.scale());
+        slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
+    }
+}
+
+/// A pixel scheduler: decides how each pixel of a tile gets its value.
+///
+/// Contract: `render_tile` writes every pixel of `tile` through `out` and
+/// records every traversal it makes ([`TileOut::record`] or
+/// [`TileOut::put`]); its result depends only on `ctx` and `tile`.
+pub trait Schedule: Sync {
+    /// Short name for statistics and `--schedule` (e.g. `"full"`).
+    fn name(&self) -> &str;
+
+    /// Tile width and height in pixels (the parallel unit). Coherence
+    /// schedules pick sizes that fit their blocks (e.g. multiples of 4 plus
+    /// one shared row); `0` means the whole image side.
+    fn tile_size(&self) -> [u32; 2] {
+        [64, 16]
+    }
+
+    /// Compute every pixel of `tile` into `out`.
+    fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut);
+}
+
+/// Full tracing: every pixel traced from the root. The reference every other
+/// schedule is compared against.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FullSchedule;
+
+impl Schedule for FullSchedule {
+    fn name(&self) -> &str {
+        "full"
+    }
+
+    fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
+        for py in tile.y0..tile.y0 + tile.height {
+            for px in tile.x0..tile.x0 + tile.width {
+                let res = ctx.trace_pixel(px, py);
+                out.put(ctx, px, py, &res, Provenance::Traced);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_covers_image_once() {
+        for (w, h, s) in [(10, 7, [4, 3]), (64, 16, [64, 16]), (5, 5, [0, 1]), (3, 2, [100, 100])] {
+            let tiles = Tile::grid(w, h, s);
+            let mut seen = vec![0u8; (w * h) as usize];
+            for t in &tiles {
+                for y in t.y0..t.y0 + t.height {
+                    for x in t.x0..t.x0 + t.width {
+                        seen[(y * w + x) as usize] += 1;
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&c| c == 1), "{w}x{h} {s:?}");
+        }
+    }
+}

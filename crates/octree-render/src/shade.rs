@@ -1,0 +1,365 @@
+//! Shading: Lambert plus ambient under 1 to 4 directional lights, in the
+//! paper's two modes (normals read at render time, or a diffuse intensity
+//! precomputed per leaf for fixed lights), with per-voxel or per-object
+//! colour.
+//!
+//! Normals, in order of preference: the tree's normal channel (the builder
+//! stores the surface normal for boundary voxels and the root-face normal for
+//! boundary terms); without one, a boundary term takes the normal of its face
+//! on the scene box that the ray sees, and every other leaf the normal of the
+//! cell face the ray entered through. The world <-> integer transform is a
+//! uniform scale plus an offset, so directions are the same in both frames.
+//!
+//! Not here: tracing (see `octree_trace`), colour coherence (a schedule).
+
+use octree_core::{CellBox, NodeKind, ROOT_EDGE, Tree};
+
+use crate::error::RenderError;
+
+/// Most lights a scene may have.
+pub const MAX_LIGHTS: usize = 4;
+
+/// A directional light.
+///
+/// Invariant: `dir` is a finite unit vector pointing from the surface
+/// towards the light; `intensity` is finite and `>= 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    dir: [f32; 3],
+    intensity: f32,
+}
+
+impl Light {
+    /// A light shining from direction `towards_light` (it need not be unit
+    /// length) with `intensity` (1 = full white on a surface facing it).
+    ///
+    /// # Errors
+    /// `RenderErrorKind::Lights` for a non-finite or zero direction or a
+    /// negative or non-finite intensity.
+    pub fn new(towards_light: [f64; 3], intensity: f64) -> Result<Light, RenderError> {
+        if towards_light.iter().any(|c| !c.is_finite()) {
+            return Err(RenderError::lights(format!(
+                "light dir {towards_light:?} is not finite"
+            )));
+        }
+        let l = crate::math::length(towards_light);
+        if !(l > 0.0 && l.is_finite()) {
+            return Err(RenderError::lights(format!(
+                "light dir {towards_light:?} has zero length"
+            )));
+        }
+        if !(intensity.is_finite() && intensity >= 0.0) {
+            return Err(RenderError::lights(format!(
+                "light intensity {intensity} must be finite and >= 0"
+            )));
+        }
+        Ok(Light {
+            dir: towards_light.map(|c| (c / l) as f32),
+            intensity: intensity as f32,
+        })
+    }
+
+    /// Unit direction towards the light.
+    pub fn dir(&self) -> [f32; 3] {
+        self.dir
+    }
+
+    /// Intensity.
+    pub fn intensity(&self) -> f32 {
+        self.intensity
+    }
+}
+
+/// The lights of a frame and the ambient term.
+///
+/// Invariant: 1 to [`MAX_LIGHTS`] lights; `ambient` finite in `[0, 1]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lights {
+    lights: Vec<Light>,
+    ambient: f32,
+}
+
+impl Lights {
+    /// Validated lights.
+    ///
+    /// # Errors
+    /// `RenderErrorKind::Lights` for no lights, more than [`MAX_LIGHTS`], or
+    /// an ambient term outside `[0, 1]`.
+    pub fn new(lights: Vec<Light>, ambient: f64) -> Result<Lights, RenderError> {
+        if lights.is_empty() || lights.len() > MAX_LIGHTS {
+            return Err(RenderError::lights(format!(
+                "{} lights given; 1 to {MAX_LIGHTS} are supported",
+                lights.len()
+            )));
+        }
+        if !(ambient.is_finite() && (0.0..=1.0).contains(&ambient)) {
+            return Err(RenderError::lights(format!("ambient {ambient} is outside [0, 1]")));
+        }
+        Ok(Lights {
+            lights,
+            ambient: ambient as f32,
+        })
+    }
+
+    /// The lights.
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
+    }
+
+    /// The ambient term.
+    pub fn ambient(&self) -> f32 {
+        self.ambient
+    }
+
+    /// Lambert plus ambient for unit normal `n`, clamped to `[0, 1]`. O(lights).
+    #[inline]
+    pub fn intensity(&self, n: [f32; 3]) -> f32 {
+        let mut i = self.ambient;
+        for l in &self.lights {
+            let c = n[0] * l.dir[0] + n[1] * l.dir[1] + n[2] * l.dir[2];
+            if c > 0.0 {
+                i += l.intensity * c;
+            }
+        }
+        i.clamp(0.0, 1.0)
+    }
+
+    /// [`Lights::intensity`] quantised to the diffuse channel's `0..=255`.
+    #[inline]
+    pub fn intensity_u8(&self, n: [f32; 3]) -> u8 {
+        (self.intensity(n) * 255.0).round() as u8
+    }
+}
+
+impl Default for Lights {
+    /// A key light from the upper right front and a weaker fill light from
+    /// the left, ambient 0.2.
+    fn default() -> Lights {
+        Lights {
+            lights: vec![
+                Light {
+                    dir: unit([0.5, 0.8, 0.6]),
+                    intensity: 0.75,
+                },
+                Light {
+                    dir: unit([-0.7, 0.3, 0.2]),
+                    intensity: 0.3,
+                },
+            ],
+            ambient: 0.2,
+        }
+    }
+}
+
+fn unit(v: [f32; 3]) -> [f32; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    v.map(|c| c / l)
+}
+
+/// Where the diffuse intensity comes from (the paper's two modes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Lighting {
+    /// Mode A: Lambert from the normal at render time.
+    #[default]
+    Normals,
+    /// Mode B: the tree's precomputed diffuse channel (see
+    /// [`precompute_diffuse`]); the lights are fixed when it is filled.
+    Precomputed,
+}
+
+/// How hits become colours.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shading {
+    /// Lights and ambient (mode A; mode B baked them into the tree).
+    pub lights: Lights,
+    /// Mode A or B.
+    pub lighting: Lighting,
+    /// Colour of every leaf when the tree has no colour channel.
+    pub object_colour: [u8; 3],
+    /// Colour of pixels whose ray hits nothing.
+    pub background: [u8; 3],
+}
+
+impl Default for Shading {
+    fn default() -> Shading {
+        Shading {
+            lights: Lights::default(),
+            lighting: Lighting::Normals,
+            object_colour: [200, 200, 200],
+            background: [24, 26, 32],
+        }
+    }
+}
+
+impl Shading {
+    /// Check that `tree` carries what this shading reads.
+    ///
+    /// # Errors
+    /// `RenderErrorKind::Tree` for precomputed lighting on a tree without a
+    /// diffuse channel.
+    pub fn check(&self, tree: &Tree) -> Result<(), RenderError> {
+        if self.lighting == Lighting::Precomputed && tree.channels().diffuse.is_none() {
+            return Err(RenderError::new(crate::RenderErrorKind::Tree(
+                "precomputed lighting needs a diffuse channel (build with diffuse: true, or use normals)".into(),
+            )));
+        }
+        Ok(())
+    }
+
+    /// The colour of leaf `leaf` (of kind `kind`, cell `cell`) seen along the
+    /// integer-frame ray `origin + t dir`. The tree must have passed
+    /// [`Shading::check`]. O(lights), no allocation.
+    #[inline]
+    pub fn shade_leaf(
+        &self,
+        tree: &Tree,
+        leaf: u32,
+        kind: NodeKind,
+        cell: &CellBox,
+        origin: [f64; 3],
+        dir: [f64; 3],
+    ) -> [u8; 3] {
+        let ch = tree.channels();
+        let i = leaf as usize;
+        let base = ch.colour.as_ref().map_or(self.object_colour, |c| c.get(i));
+        let intensity = match (self.lighting, &ch.diffuse) {
+            (Lighting::Precomputed, Some(d)) => d[i] as f32 / 255.0,
+            _ => {
+                let n = match &ch.normal {
+                    Some(nm) => nm.get(i),
+                    None => unstored_normal(kind, cell, origin, dir),
+                };
+                self.lights.intensity(n)
+            }
+        };
+        base.map(|c| (c as f32 * intensity).round().clamp(0.0, 255.0) as u8)
+    }
+}
+
+/// The normal of a leaf without a stored one: for a boundary term, its face
+/// on the scene box facing the ray (the entry face when that is one);
+/// otherwise the face the ray entered through.
+fn unstored_normal(kind: NodeKind, cell: &CellBox, origin: [f64; 3], dir: [f64; 3]) -> [f32; 3] {
+    let entry = entry_face_normal(cell, origin, dir);
+    if kind != NodeKind::BoundaryTerm {
+        return entry;
+    }
+    let o = cell.origin();
+    let e = cell.edge();
+    let on_root = |axis: usize, sign: f32| {
+        if sign < 0.0 {
+            o[axis] == 0
+        } else {
+            o[axis] + e == ROOT_EDGE
+        }
+    };
+    let axis = entry.iter().position(|&c| c != 0.0).unwrap_or(2);
+    if on_root(axis, entry[axis]) {
+        return entry;
+    }
+    for axis in 0..3 {
+        for sign in [-1.0f32, 1.0] {
+            if on_root(axis, sign) && (sign as f64) * dir[axis] < 0.0 {
+                let mut n = [0.0; 3];
+                n[axis] = sign;
+                return n;
+            }
+        }
+    }
+    entry
+}
+
+/// The outward normal of the face of `cell` through which the integer-frame
+/// ray `origin + t dir` enters it: the axis whose slab is entered last. For a
+/// ray starting inside the cell, the face facing back along the ray's
+/// largest component. O(1).
+pub fn entry_face_normal(cell: &CellBox, origin: [f64; 3], dir: [f64; 3]) -> [f32; 3] {
+    let lo = cell.origin().map(f64::from);
+    let e = cell.edge() as f64;
+    let mut best = (f64::NEG_INFINITY, 2usize);
+    for a in 0..3 {
+        if dir[a] == 0.0 {
+            continue;
+        }
+        let face = if dir[a] > 0.0 { lo[a] } else { lo[a] + e };
+        let t = (face - origin[a]) / dir[a];
+        if t > best.0 {
+            best = (t, a);
+        }
+    }
+    let axis = if best.0 < 0.0 {
+        // Inside the cell: the largest component decides.
+        let m = dir.map(f64::abs);
+        if m[0] >= m[1] && m[0] >= m[2] {
+            0
+        } else if m[1] >= m[2] {
+            1
+        } else {
+            2
+        }
+    } else {
+        best.1
+    };
+    let mut n = [0.0f32; 3];
+    n[axis] = if dir[axis] > 0.0 { -1.0 } else { 1.0 };
+    n
+}
+
+/// Fill `tree`'s diffuse channel for fixed `lights` (mode B): one intensity
+/// in `0..=255` per leaf, from the stored normal. O(leaves).
+///
+/// # Errors
+/// `RenderErrorKind::Tree` if the tree has no normal channel.
+pub fn precompute_diffuse(tree: &mut Tree, lights: &Lights) -> Result<(), RenderError> {
+    let Some(normals) = &tree.channels().normal else {
+        return Err(RenderError::new(crate::RenderErrorKind::Tree(
+            "precomputed lighting needs a normal channel to compute from".into(),
+        )));
+    };
+    let diffuse: Vec<u8> = (0..tree.n_leaves() as usize)
+        .map(|i| lights.intensity_u8(normals.get(i)))
+        .collect();
+    tree.set_diffuse(Some(diffuse))
+        .map_err(|e| RenderError::new(crate::RenderErrorKind::Tree(e.to_string())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lights_validate() {
+        assert!(Light::new([0.0; 3], 1.0).is_err());
+        assert!(Light::new([f64::NAN, 1.0, 0.0], 1.0).is_err());
+        assert!(Light::new([0.0, 1.0, 0.0], -1.0).is_err());
+        let l = Light::new([0.0, 2.0, 0.0], 0.5).unwrap();
+        assert_eq!(l.dir(), [0.0, 1.0, 0.0]);
+        assert!(Lights::new(vec![], 0.2).is_err());
+        assert!(Lights::new(vec![l; 5], 0.2).is_err());
+        assert!(Lights::new(vec![l], 1.5).is_err());
+        let ls = Lights::new(vec![l; 4], 0.25).unwrap();
+        assert_eq!(ls.intensity([0.0, -1.0, 0.0]), 0.25);
+        assert_eq!(ls.intensity([0.0, 1.0, 0.0]), 1.0);
+        assert_eq!(ls.intensity_u8([1.0, 0.0, 0.0]), 64);
+    }
+
+    #[test]
+    fn entry_face_is_the_last_slab_entered() {
+        let c = CellBox::from_cell([1, 1, 1], 2).unwrap(); // [4096, 8192)^3
+        assert_eq!(
+            entry_face_normal(&c, [0.0, 5000.0, 5000.0], [1.0, 0.0, 0.0]),
+            [-1.0, 0.0, 0.0]
+        );
+        assert_eq!(
+            entry_face_normal(&c, [5000.0, 9000.0, 5000.0], [0.0, -1.0, 0.1]),
+            [0.0, 1.0, 0.0]
+        );
+        // Diagonal from below in z, more steeply than in x.
+        assert_eq!(
+            entry_face_normal(&c, [4000.0, 5000.0, 0.0], [0.1, 0.0, 1.0]),
+            [0.0, 0.0, -1.0]
+        );
+        // From inside.
+        assert_eq!(entry_face_normal(&c, [5000.0; 3], [0.0, 0.0, -2.0]), [0.0, 0.0, 1.0]);
+    }
+}
