@@ -58,7 +58,7 @@
 
 use std::cmp::Ordering;
 
-use octree_core::{CellBox, Child, MAX_DEPTH, NodeKind, ROOT_EDGE, Tree};
+use octree_core::{CellBox, Child, NodeKind, ROOT_EDGE, Tree};
 use octree_tables::{category, child_order, projection_candidates};
 
 use crate::ray::{IndexRay, ROOT_TICKS, other_axes};
@@ -91,7 +91,7 @@ pub fn trace_path(tree: &Tree, ray: &IndexRay, path: &mut Path, stats: &mut Stat
     match tree.root_child() {
         Child::Empty => None,
         Child::Leaf { leaf, kind } => Some(make_hit(ray, leaf, kind, CellBox::ROOT)),
-        Child::Node(_) => walk(tree, ray, &setup, 0, CellBox::ROOT, seg, state, path, 0, stats),
+        Child::Node(_) => walk(tree, ray, setup, 0, CellBox::ROOT, seg, state, path, 0, stats),
     }
 }
 
@@ -128,7 +128,7 @@ pub fn trace_from(
     walk(
         tree,
         ray,
-        &setup,
+        setup,
         start.nodes[depth],
         cell,
         seg,
@@ -137,6 +137,38 @@ pub fn trace_from(
         depth,
         stats,
     )
+}
+
+/// The ray's state in one box: its points on the box's main planes in the
+/// box's local frame. Public so that benchmarks and coherence can compute a
+/// state byte for any box directly.
+pub struct BoxRay {
+    setup: &'static Setup,
+    seg: Seg,
+}
+
+impl BoxRay {
+    /// The ray in `cell`'s local frame, computed directly from the root;
+    /// `None` when the ray cannot cross `cell` (or misses the cube).
+    pub fn new(ray: &IndexRay, cell: CellBox) -> Option<BoxRay> {
+        if ray.misses() {
+            return None;
+        }
+        let setup = Setup::new(ray);
+        let seg = setup.seg_for(ray, cell)?;
+        Some(BoxRay { setup, seg })
+    }
+
+    /// The state byte: bit `c` set iff the ray crosses child `c`. O(1).
+    #[inline]
+    pub fn state(&self) -> u8 {
+        self.setup.state(&self.seg, false)
+    }
+
+    /// The sign octant used with the child-order table.
+    pub fn octant(&self) -> u8 {
+        self.setup.octant
+    }
 }
 
 /// The ray inside one box, in the box's local frame.
@@ -151,7 +183,9 @@ struct Seg {
     wo: i64,
 }
 
-/// Per-ray constants: axes, mirroring and candidate-byte masks.
+/// Per-ray constants: axes, mirroring and candidate-byte masks. There are
+/// 24 of them (3 main axes x 8 mirrorings), made at compile time.
+#[derive(Clone, Copy)]
 struct Setup {
     /// Original axis of local `u`, `v`, `w`.
     axes: [usize; 3],
@@ -169,51 +203,75 @@ struct Setup {
     quarter_uv: [u8; 4],
 }
 
+/// Every [`Setup`], indexed by `main * 8 + (mu | mv << 1 | mw << 2)`.
+static SETUPS: [Setup; 24] = {
+    let mut out = [Setup::make(0, [false; 3]); 24];
+    let mut i = 0;
+    while i < 24 {
+        let m = i / 8;
+        let bits = i % 8;
+        out[i] = Setup::make(m, [bits & 1 != 0, bits & 2 != 0, bits & 4 != 0]);
+        i += 1;
+    }
+    out
+};
+
 impl Setup {
-    fn new(ray: &IndexRay) -> Setup {
-        let m = ray.main();
-        let [u, v] = other_axes(m);
+    /// The setup of a ray: its main axis, and its mirroring taken from the
+    /// fixed-point points themselves, so that it can never disagree with
+    /// them (a zero slope is not mirrored).
+    #[inline]
+    fn new(ray: &IndexRay) -> &'static Setup {
         let (lower, upper) = ray.planes();
         let positive = ray.positive();
-        // The mirroring is taken from the fixed-point ray itself, so that it
-        // can never disagree with the points (a zero slope is not mirrored).
-        let mw = !positive;
         let slope_neg = |k: usize| {
             let d = upper[k] - lower[k];
             if positive { d < 0 } else { d > 0 }
         };
-        let mirror = [slope_neg(0), slope_neg(1), mw];
+        let bits = slope_neg(0) as usize | (slope_neg(1) as usize) << 1 | (!positive as usize) << 2;
+        &SETUPS[ray.main() * 8 + bits]
+    }
+
+    const fn make(m: usize, mirror: [bool; 3]) -> Setup {
+        let [u, v] = other_axes(m);
         let axes = [u, v, m];
         let mut octant = 0u8;
-        for k in 0..3 {
+        let mut k = 0;
+        while k < 3 {
             if mirror[k] {
                 octant |= 1 << (2 - axes[k]);
             }
+            k += 1;
         }
         let mut halves = [0u8; 8];
-        for (c, h) in halves.iter_mut().enumerate() {
-            for k in 0..3 {
-                let bit = ((c as u8 >> (2 - axes[k])) & 1) ^ mirror[k] as u8;
-                *h |= bit << k;
-            }
-        }
         let mut cand_uw = [0u8; 16];
         let mut cand_vw = [0u8; 16];
         let mut quarter_uv = [0u8; 4];
-        for c in 0..8u8 {
-            let h = halves[c as usize];
+        let mut c = 0;
+        while c < 8 {
+            let mut h = 0u8;
+            let mut k = 0;
+            while k < 3 {
+                let bit = ((c as u8 >> (2 - axes[k])) & 1) ^ mirror[k] as u8;
+                h |= bit << k;
+                k += 1;
+            }
+            halves[c] = h;
             let (hu, hv, hw) = (h & 1, (h >> 1) & 1, (h >> 2) & 1);
             let q_uw = 1u8 << (hw * 2 + hu);
             let q_vw = 1u8 << (hw * 2 + hv);
-            for q in 0..16u8 {
-                if q & q_uw != 0 {
-                    cand_uw[q as usize] |= 1 << c;
+            let mut q = 0;
+            while q < 16 {
+                if q as u8 & q_uw != 0 {
+                    cand_uw[q] |= 1 << c;
                 }
-                if q & q_vw != 0 {
-                    cand_vw[q as usize] |= 1 << c;
+                if q as u8 & q_vw != 0 {
+                    cand_vw[q] |= 1 << c;
                 }
+                q += 1;
             }
             quarter_uv[(hv * 2 + hu) as usize] |= 1 << c;
+            c += 1;
         }
         Setup {
             axes,
@@ -318,30 +376,40 @@ impl Setup {
         if cand == 0 {
             return 0;
         }
-        let mut uv = 0u8;
         let mut quarters = 0;
         for q in 0..4 {
-            if cand & self.quarter_uv[q] != 0 {
-                quarters += 1;
-            }
+            quarters += (cand & self.quarter_uv[q] != 0) as u32;
         }
         if known_crossed && quarters == 1 {
             return cand;
         }
-        let slab = slab(mw);
+        // The uv projection. A quarter holding a candidate already has its u
+        // interval and its v interval meeting the slab (that is what the uw
+        // and vw projections checked), so by Helly in 1D it is crossed iff
+        // the two intervals meet each other: two cross-multiplications.
+        let (du, dv) = (u1 - u0, v1 - v0);
+        if du == 0 || dv == 0 {
+            // A constant coordinate's interval is the whole line.
+            return cand;
+        }
+        // lo_u(h) < hi_v(h') with lo_u = (hE - u0)/du, hi_v = ((h'+1)E - v0)/dv;
+        // equal bounds meet only when both are closed (u's lower bound is
+        // closed when u is not mirrored, v's upper bound when v is).
+        let before = |lo_n: i64, lo_d: i64, hi_n: i64, hi_d: i64, closed: bool| {
+            let l = lo_n as i128 * hi_d as i128;
+            let r = hi_n as i128 * lo_d as i128;
+            l < r || (closed && l == r)
+        };
+        let mut uv = 0u8;
         for q in 0..4usize {
             let qm = self.quarter_uv[q];
             if cand & qm == 0 {
                 continue;
             }
             let (hu, hv) = ((q & 1) as i64, (q >> 1) as i64);
-            let Some(iu) = axis_interval(u0, u1 - u0, hu, mu, slab) else {
-                continue;
-            };
-            let Some(iv) = axis_interval(v0, v1 - v0, hv, mv, slab) else {
-                continue;
-            };
-            if meet(&[iu, iv, slab]) {
+            let (lo_u, hi_u) = (hu * E - u0, (hu + 1) * E - u0);
+            let (lo_v, hi_v) = (hv * E - v0, (hv + 1) * E - v0);
+            if before(lo_u, du, hi_v, dv, !mu && mv) && before(lo_v, dv, hi_u, du, !mv && mu) {
                 uv |= qm;
             }
         }
@@ -435,19 +503,10 @@ impl Setup {
     }
 }
 
-/// One stack entry of the walk.
-#[derive(Clone, Copy)]
-struct Frame {
-    node: u32,
-    cell: CellBox,
-    seg: Seg,
-    order: [u8; 4],
-    len: u8,
-    next: u8,
-}
-
 /// Depth-first, front-to-back walk below `node` (cell `cell`, state
-/// `state`), whose path entries start at `base`.
+/// `state`, at path depth `depth`). Recursion measured faster than an
+/// explicit stack here: the call frames need no initialisation and hold
+/// only what is live. The depth is bounded by `MAX_DEPTH`.
 #[allow(clippy::too_many_arguments)] // Private; the arguments are the walk's whole state.
 fn walk(
     tree: &Tree,
@@ -458,66 +517,40 @@ fn walk(
     seg: Seg,
     state: u8,
     path: &mut Path,
-    base: usize,
+    depth: usize,
     stats: &mut Stats,
 ) -> Option<Hit> {
-    let mut stack = [Frame {
-        node: 0,
-        cell,
-        seg,
-        order: [0; 4],
-        len: 0,
-        next: 0,
-    }; MAX_DEPTH as usize + 1];
-    let mut top = 0usize;
-    let push = |stack: &mut [Frame], top: usize, node: u32, cell: CellBox, seg: Seg, state: u8| {
-        let ord = child_order(state, setup.octant);
-        debug_assert!(ord.chain, "state byte {state:#010b} is not a chain: arithmetic error");
-        stack[top] = Frame {
-            node,
-            cell,
-            seg,
-            order: ord.order,
-            len: ord.len,
-            next: 0,
-        };
-    };
-    push(&mut stack, 0, node, cell, seg, state);
     stats.nodes_visited += 1;
-    loop {
-        let f = &mut stack[top];
-        if f.next == f.len {
-            if top == 0 {
-                return None;
-            }
-            top -= 1;
-            continue;
-        }
-        let c = f.order[f.next as usize];
-        f.next += 1;
-        let f = *f;
-        match tree.node(f.node).child(c) {
+    let n = tree.node(node);
+    if state & n.child_mask() == 0 {
+        return None;
+    }
+    let ord = child_order(state, setup.octant);
+    debug_assert!(ord.chain, "state byte {state:#010b} is not a chain: arithmetic error");
+    for &c in &ord.order[..ord.len as usize] {
+        match n.child(c) {
             Child::Empty => {}
             Child::Leaf { leaf, kind } => {
                 stats.leaves_tested += 1;
-                for (k, fr) in stack[..=top].iter().enumerate() {
-                    path.nodes[base + k] = fr.node;
-                    path.cells[base + k] = fr.cell;
-                }
-                path.len = (base + top + 1) as u8;
-                return Some(make_hit(ray, leaf, kind, f.cell.child(c)));
+                path.nodes[depth] = node;
+                path.cells[depth] = cell;
+                path.len = (depth + 1) as u8;
+                return Some(make_hit(ray, leaf, kind, cell.child(c)));
             }
             Child::Node(j) => {
-                let cs = setup.child_seg(&f.seg, c);
+                let cs = setup.child_seg(&seg, c);
                 let st = setup.state(&cs, true);
-                stats.nodes_visited += 1;
-                if st != 0 {
-                    top += 1;
-                    push(&mut stack, top, j, f.cell.child(c), cs, st);
+                if st != 0
+                    && let Some(h) = walk(tree, ray, setup, j, cell.child(c), cs, st, path, depth + 1, stats)
+                {
+                    path.nodes[depth] = node;
+                    path.cells[depth] = cell;
+                    return Some(h);
                 }
             }
         }
     }
+    None
 }
 
 /// A hit on `cell`, with the entry parameter from the cell's slabs.

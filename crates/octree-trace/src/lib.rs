@@ -16,7 +16,9 @@ pub mod integer;
 pub mod ray;
 #[cfg(feature = "reference")]
 pub mod reference;
+#[cfg(feature = "reference")]
+pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
-pub use integer::{trace, trace_path};
+pub use integer::{BoxRay, trace, trace_from, trace_path};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

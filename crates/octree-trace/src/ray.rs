@@ -154,7 +154,7 @@ impl IndexRay {
         let q = |x: f64| (x * ONE as f64).round();
         let lim = 3.0 * n * ONE as f64;
         let raw = [q(at(0.0, u)), q(at(0.0, v)), q(at(n, u)), q(at(n, v))];
-        let misses = raw.iter().any(|c| !(c.abs() <= lim));
+        let misses = raw.iter().any(|c| c.is_nan() || c.abs() > lim);
         let pts = raw.map(|c| if c.is_finite() { c.clamp(-lim, lim) as i64 } else { 0 });
         let start = q(o[m]).clamp(-2.0 * lim, 2.0 * lim) as i64;
         let mut octant = 0u8;

@@ -1,0 +1,58 @@
+//! Traces primary rays at a depth-9 sphere many times, for profilers
+//! (`perf record`, `valgrind --tool=callgrind`). Prints ns per ray.
+//! Usage: `cargo run --release -p octree-trace --example profile [integer|float] [depth]`.
+
+use octree_core::{BuildOptions, Form, Sphere, build};
+use octree_trace::{Stats, WorldRay, float, integer};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let which = args.get(1).map(String::as_str).unwrap_or("integer");
+    let depth: u8 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(9);
+    let opts = BuildOptions {
+        depth,
+        form: Form::Shell,
+        threads: 2,
+        ..Default::default()
+    };
+    let tree = build(
+        &Sphere {
+            centre: [0.0; 3],
+            radius: 1.0,
+            colour: [255; 3],
+        },
+        &opts,
+        &|_| {},
+    )
+    .expect("builds");
+    let eye = [1.5, 2.0, 3.5f64];
+    let n = 256;
+    let mut rays = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let t = [
+                (i as f64 + 0.5) / n as f64 * 2.4 - 1.2,
+                (j as f64 + 0.5) / n as f64 * 2.4 - 1.2,
+                0.0,
+            ];
+            let d = [t[0] - eye[0], t[1] - eye[1], t[2] - eye[2]];
+            rays.push(WorldRay::new(eye, d).unwrap().to_index(tree.frame()).unwrap());
+        }
+    }
+    let f = if which == "float" { float::trace } else { integer::trace };
+    let mut st = Stats::default();
+    let start = std::time::Instant::now();
+    let mut hits = 0;
+    let reps = 20;
+    for _ in 0..reps {
+        for r in &rays {
+            hits += f(&tree, r, &mut st).is_some() as u64;
+        }
+    }
+    let ns = start.elapsed().as_nanos() as f64 / (reps * rays.len()) as f64;
+    println!(
+        "{which} depth {depth}: {ns:.0} ns/ray, {:.1} nodes/ray, {} hits/rep",
+        st.nodes_visited as f64 / (reps * rays.len()) as f64,
+        hits / reps as u64
+    );
+}
