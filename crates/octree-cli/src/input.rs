@@ -1,0 +1,121 @@
+//! What `render` draws: a scene file built in memory, or a built tree with a
+//! default view.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use octree_core::{Progress, Tree};
+use octree_render::{Camera, Lighting, Shading};
+use octree_scene::Scene;
+
+use crate::error::CliError;
+use crate::progress::bar;
+
+/// The default scene, built into the binary as a last resort.
+const DEFAULT_SCENE: &str = include_str!("../../../fixtures/scenes/default.ron");
+/// Where the default scene lives relative to a checkout's root.
+const DEFAULT_SCENE_REL: &str = "fixtures/scenes/default.ron";
+
+/// A tree ready to render, with its view.
+pub struct Loaded {
+    /// Where it came from (for messages).
+    pub name: String,
+    /// The tree.
+    pub tree: Tree,
+    /// The camera at the requested size.
+    pub camera: Camera,
+    /// The shading.
+    pub shading: Shading,
+    /// Seconds spent building (0 for an .oct).
+    pub build_seconds: f64,
+}
+
+/// Build a scene's tree with a progress bar.
+pub fn build_scene(scene: &Scene, threads: usize, form: Option<octree_core::Form>) -> Result<(Tree, f64), CliError> {
+    let pb = bar("building", 1);
+    let start = Instant::now();
+    let tree = scene.build(threads, form, &|p: Progress| {
+        pb.set_length(p.total);
+        pb.set_position(p.done);
+    });
+    pb.finish_and_clear();
+    Ok((tree?, start.elapsed().as_secs_f64()))
+}
+
+/// The default scene: the file in the current directory, else the one next
+/// to this crate's sources, else the built-in copy.
+fn default_scene() -> Result<Scene, CliError> {
+    let here = PathBuf::from(DEFAULT_SCENE_REL);
+    if here.is_file() {
+        return Ok(Scene::load(&here)?);
+    }
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(DEFAULT_SCENE_REL);
+    if src.is_file() {
+        return Ok(Scene::load(&src)?);
+    }
+    Ok(Scene::parse(DEFAULT_SCENE, "(built-in default.ron)")?)
+}
+
+/// Load `path` (or the default scene) for rendering at an optional size.
+pub fn load(path: Option<&Path>, width: Option<u32>, height: Option<u32>, threads: usize) -> Result<Loaded, CliError> {
+    let (name, tree, camera, shading, build_seconds) = match path {
+        None => {
+            let scene = default_scene()?;
+            let (tree, s) = build_scene(&scene, threads, None)?;
+            (scene.file().to_string(), tree, scene.camera(), scene.shading(), s)
+        }
+        Some(p) if is_oct(p) => {
+            let tree = Tree::load(p)?;
+            let camera = octree_scene::camera_for_tree(&tree, 800, 600)?;
+            let ch = tree.channels();
+            let shading = Shading {
+                lighting: if ch.normal.is_none() && ch.diffuse.is_some() {
+                    Lighting::Precomputed
+                } else {
+                    Lighting::Normals
+                },
+                ..Shading::default()
+            };
+            (p.display().to_string(), tree, camera, shading, 0.0)
+        }
+        Some(p) if is_ron(p) => {
+            let scene = Scene::load(p)?;
+            let (tree, s) = build_scene(&scene, threads, None)?;
+            (p.display().to_string(), tree, scene.camera(), scene.shading(), s)
+        }
+        Some(p) => {
+            return Err(CliError(format!(
+                "{}: unknown scene type: expected a .ron scene or a built .oct tree",
+                p.display()
+            )));
+        }
+    };
+    let w = width.unwrap_or(camera.width());
+    let h = height.unwrap_or(camera.height());
+    let camera = camera
+        .with_size(w, h)
+        .map_err(|e| CliError(format!("--width/--height: {e}")))?;
+    Ok(Loaded {
+        name,
+        tree,
+        camera,
+        shading,
+        build_seconds,
+    })
+}
+
+fn has_ext(p: &Path, ext: &str) -> bool {
+    p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext))
+}
+
+/// Whether `p` names a built tree.
+pub fn is_oct(p: &Path) -> bool {
+    has_ext(p, "oct")
+}
+
+/// Whether `p` names a scene file.
+pub fn is_ron(p: &Path) -> bool {
+    has_ext(p, "ron")
+}

@@ -1,0 +1,209 @@
+//! # octree-cli
+//!
+//! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
+//! `trace` and `export-leaves`. `trace` and `export-leaves` print the
+//! line formats that black-box exactness checks rely on; they must not
+//! change.
+//!
+//! What this binary must never do: panic or print a backtrace on bad input
+//! (every fault is one message on stderr naming the file and field, and a
+//! non-zero exit status), write a partial output file (writes are atomic),
+//! or hold logic that belongs in a library crate (it only parses arguments,
+//! calls the libraries and formats their results).
+#![forbid(unsafe_code)]
+
+mod error;
+mod input;
+mod progress;
+mod render_cmd;
+mod trace_cmd;
+mod tree_cmds;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use crate::error::CliError;
+
+/// Voxel octrees rendered by discrete integer ray casting.
+#[derive(Parser, Debug)]
+#[command(name = "octree", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a scene (.ron) or a built tree (.oct) to a PNG.
+    #[command(long_about = "Render a scene to an RGB8 PNG.\n\n\
+        SCENE is a .ron scene file (built in memory first, with a progress bar) or a built .oct tree \
+        (rendered with a default camera looking at the scene box from the upper right front, and the \
+        default lights). Without SCENE the default scene fixtures/scenes/default.ron is rendered \
+        (looked up in the current directory, then next to the source tree, else the copy built into \
+        the binary).\n\n\
+        Prints one summary line, or the full statistics with --stats (rays traced, restarts at a fork \
+        node, fallbacks, effective rays, nodes visited, seconds, microseconds per ray), or JSON with --json.")]
+    Render(RenderArgs),
+    /// Build a scene file into an .oct tree.
+    #[command(
+        long_about = "Build the octree of a .ron scene and write it as an .oct file (checked, \
+        zstd-compressed sections; written to a temporary file and renamed). Shows a progress bar on a terminal."
+    )]
+    Build(BuildArgs),
+    /// Describe a built .oct tree.
+    #[command(
+        long_about = "Print a tree's depth, form, node counts per kind, boundary voxels, bytes in \
+        memory per part (nodes and each channel; for a volume tree also its shell form), bytes on disk \
+        and the world <-> integer transform (integer = (world - offset) * scale)."
+    )]
+    Info(InfoArgs),
+    /// Trace rays from a file and print the first leaf each one hits.
+    #[command(long_about = "Trace rays through a built tree with the integer traversal.\n\n\
+        RAYS holds one ray per line: `ox oy oz dx dy dz` (decimal numbers: origin and direction, in world \
+        units, or with --integer-frame in units of the 2^14 integer cube). `#` starts a comment; blank \
+        lines are skipped. A malformed line is an error naming the file, line and field; nothing is \
+        printed then.\n\n\
+        Output, one line per ray, exactly:\n  hit DEPTH X Y Z KIND T\n  miss\n\
+        where X Y Z are the leaf's integer cell coordinates at its depth (origin / edge), KIND is one of \
+        interior-voxel, interior-term, boundary-voxel, boundary-term, and T is the ray parameter where \
+        the ray enters the leaf (the world distance for a unit direction; 0 when the ray starts inside).")]
+    Trace(TraceArgs),
+    /// Print every leaf of a built tree.
+    #[command(
+        name = "export-leaves",
+        long_about = "Print every leaf of a built tree, one per line, in leaf-index order:\n  DEPTH X Y Z KIND\n\
+        X Y Z are the integer cell coordinates at the leaf's depth, KIND as for `octree trace`."
+    )]
+    ExportLeaves(ExportArgs),
+}
+
+/// Pixel schedules that `--schedule` accepts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ScheduleArg {
+    /// Every pixel traced in full from the root.
+    Full,
+}
+
+/// Tree forms for `--form`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum FormArg {
+    /// Boundary leaves only (rendering).
+    Shell,
+    /// Every node kind (boolean operations and rendering).
+    Volume,
+}
+
+#[derive(clap::Args, Debug)]
+struct RenderArgs {
+    /// A .ron scene or a built .oct tree [default: fixtures/scenes/default.ron].
+    scene: Option<PathBuf>,
+    /// Output PNG (RGB8).
+    #[arg(short, long, default_value = "octant.png")]
+    output: PathBuf,
+    /// Image width in pixels [default: the scene's, 800 for an .oct].
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels [default: the scene's, 600 for an .oct].
+    #[arg(long)]
+    height: Option<u32>,
+    /// Worker threads for building and rendering; 0 = one per core. The image does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// How pixels get their hits (coherence schedules come later).
+    #[arg(long, value_enum, default_value_t = ScheduleArg::Full)]
+    schedule: ScheduleArg,
+    /// Use the back-to-front direct renderer (leaves splatted over their projected footprint) instead of ray casting.
+    #[arg(long)]
+    direct: bool,
+    /// Also render with full tracing and report the pixels whose hit leaf or colour differs, PSNR and the largest channel difference.
+    #[arg(long)]
+    verify: bool,
+    /// Print all frame statistics.
+    #[arg(long)]
+    stats: bool,
+    /// Print the statistics as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write the hit distance per pixel: raw little-endian f32, row-major from the top-left, +inf for a miss.
+    #[arg(long, value_name = "FILE")]
+    depth_out: Option<PathBuf>,
+    /// Write the hit leaf index per pixel: raw little-endian u32, row-major from the top-left, 4294967295 for a miss.
+    #[arg(long, value_name = "FILE")]
+    id_out: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+struct BuildArgs {
+    /// The .ron scene file.
+    scene: PathBuf,
+    /// Output .oct file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Form to build [default: the scene's `form`].
+    #[arg(long, value_enum)]
+    form: Option<FormArg>,
+    /// Worker threads; 0 = one per core. The tree does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct InfoArgs {
+    /// A built .oct tree.
+    tree: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct TraceArgs {
+    /// A built .oct tree.
+    tree: PathBuf,
+    /// The ray file (see above).
+    #[arg(long, value_name = "FILE")]
+    rays: PathBuf,
+    /// Rays are in integer-frame units (the root cube is [0, 16384)^3) instead of world units.
+    #[arg(long)]
+    integer_frame: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct ExportArgs {
+    /// A built .oct tree.
+    tree: PathBuf,
+}
+
+fn resolve_threads(threads: usize) -> usize {
+    if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Render(a) => render_cmd::run(&a),
+        Command::Build(a) => tree_cmds::build(&a),
+        Command::Info(a) => tree_cmds::info(&a),
+        Command::Trace(a) => trace_cmd::run(&a),
+        Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("octree: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! Progress bars on stderr; indicatif draws nothing when stderr is not a
+//! terminal, so pipes and tests see no bar.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// A bar of `len` steps labelled `label`.
+pub fn bar(label: &str, len: u64) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    let style = ProgressStyle::with_template("{msg:>9} [{bar:40.cyan/blue}] {percent:>3}% {elapsed_precise}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ");
+    pb.set_style(style);
+    pb.set_message(label.to_string());
+    pb
+}

@@ -1,0 +1,183 @@
+//! `octree render`: load, render (scheduled ray casting or the direct
+//! renderer), optionally verify against full tracing, write the outputs and
+//! report.
+
+use std::io::Write;
+
+use octree_render::{
+    Comparison, FrameStats, FullSchedule, RenderOptions, RenderProgress, RenderedFrame, Schedule, compare,
+    render_direct, render_with_progress, write_depth, write_ids, write_png,
+};
+use serde::Serialize;
+
+use crate::error::{CliError, stdout_error};
+use crate::progress::bar;
+use crate::{RenderArgs, ScheduleArg, input, resolve_threads};
+
+/// What `--json` prints.
+#[derive(Serialize)]
+struct Report<'a> {
+    input: &'a str,
+    output: String,
+    build_seconds: f64,
+    leaves: u32,
+    frame: &'a FrameStats,
+    /// Full tracing, when `--verify` rendered it.
+    full: Option<&'a FrameStats>,
+    /// This frame against full tracing, with `--verify`.
+    verify: Option<Comparison>,
+}
+
+fn ray_cast(
+    loaded: &input::Loaded,
+    schedule: &dyn Schedule,
+    opts: &RenderOptions,
+    label: &str,
+) -> Result<RenderedFrame, CliError> {
+    let pb = bar(label, 1);
+    let frame = render_with_progress(
+        &loaded.tree,
+        &loaded.camera,
+        &loaded.shading,
+        schedule,
+        opts,
+        &|p: RenderProgress| {
+            pb.set_length(p.total);
+            pb.set_position(p.done);
+        },
+    );
+    pb.finish_and_clear();
+    Ok(frame?)
+}
+
+pub fn run(a: &RenderArgs) -> Result<(), CliError> {
+    let threads = resolve_threads(a.threads);
+    let loaded = input::load(a.scene.as_deref(), a.width, a.height, threads)?;
+    let schedule: &dyn Schedule = match a.schedule {
+        ScheduleArg::Full => &FullSchedule,
+    };
+    let opts = RenderOptions {
+        threads,
+        want_depth: a.depth_out.is_some(),
+        want_ids: a.id_out.is_some() || a.verify,
+    };
+    let frame = if a.direct {
+        render_direct(&loaded.tree, &loaded.camera, &loaded.shading, &opts)?
+    } else {
+        ray_cast(&loaded, schedule, &opts, "rendering")?
+    };
+    let full = if a.verify {
+        let o = RenderOptions {
+            want_depth: false,
+            want_ids: true,
+            ..opts
+        };
+        Some(ray_cast(&loaded, &FullSchedule, &o, "verifying")?)
+    } else {
+        None
+    };
+    let verify = match &full {
+        Some(f) => Some(compare(&frame, f)?),
+        None => None,
+    };
+
+    write_png(&a.output, frame.width, frame.height, &frame.rgb)?;
+    if let (Some(p), Some(d)) = (&a.depth_out, &frame.depth) {
+        write_depth(p, d)?;
+    }
+    if let (Some(p), Some(ids)) = (&a.id_out, &frame.ids) {
+        write_ids(p, ids)?;
+    }
+
+    let out = std::io::stdout();
+    let mut out = out.lock();
+    let s = &frame.stats;
+    if a.json {
+        let report = Report {
+            input: &loaded.name,
+            output: a.output.display().to_string(),
+            build_seconds: loaded.build_seconds,
+            leaves: loaded.tree.n_leaves(),
+            frame: s,
+            full: full.as_ref().map(|f| &f.stats),
+            verify,
+        };
+        let text = serde_json::to_string_pretty(&report).map_err(|e| CliError(format!("cannot encode JSON: {e}")))?;
+        writeln!(out, "{text}").map_err(stdout_error)?;
+        return Ok(());
+    }
+    if a.stats {
+        print_stats(&mut out, &loaded, a, s).map_err(stdout_error)?;
+    } else {
+        writeln!(
+            out,
+            "{}: {}x{} {} in {:.3} s ({:.3} us per effective ray) -> {}",
+            loaded.name,
+            s.width,
+            s.height,
+            s.schedule,
+            s.seconds,
+            s.us_per_effective_ray,
+            a.output.display()
+        )
+        .map_err(stdout_error)?;
+    }
+    if let (Some(v), Some(f)) = (&verify, &full) {
+        writeln!(
+            out,
+            "verify: {} of {} pixels differ ({:.4}%), hit leaf differs in {}, PSNR {}, max channel difference {}; full tracing took {:.3} s",
+            v.differing,
+            v.pixels,
+            v.differing_pct,
+            v.leaf_mismatches.unwrap_or(0),
+            v.psnr_db.map_or("inf dB".to_string(), |p| format!("{p:.2} dB")),
+            v.max_channel_diff,
+            f.stats.seconds
+        )
+        .map_err(stdout_error)?;
+    }
+    Ok(())
+}
+
+fn print_stats(out: &mut impl Write, loaded: &input::Loaded, a: &RenderArgs, s: &FrameStats) -> std::io::Result<()> {
+    let t = &loaded.tree;
+    writeln!(out, "input            {}", loaded.name)?;
+    if loaded.build_seconds > 0.0 {
+        writeln!(out, "build            {:.3} s", loaded.build_seconds)?;
+    }
+    writeln!(
+        out,
+        "tree             depth {}, {} form, {} leaves",
+        t.depth(),
+        t.form().name(),
+        t.n_leaves()
+    )?;
+    writeln!(out, "renderer         {}, {} thread(s)", s.schedule, s.threads)?;
+    writeln!(
+        out,
+        "image            {} x {} -> {}",
+        s.width,
+        s.height,
+        a.output.display()
+    )?;
+    writeln!(out, "pixels           {}", s.pixels)?;
+    writeln!(out, "rays traced      {}", s.rays)?;
+    writeln!(out, "  from the root  {}", s.root_traces)?;
+    writeln!(out, "  from a fork    {}", s.fork_restarts)?;
+    writeln!(out, "  fallbacks      {}", s.fallbacks)?;
+    writeln!(out, "interpolated     {}", s.interpolated)?;
+    writeln!(out, "effective rays   {}", s.effective_rays)?;
+    writeln!(out, "hits             {}", s.hits)?;
+    if s.leaves_drawn > 0 {
+        writeln!(out, "leaves drawn     {}", s.leaves_drawn)?;
+    }
+    writeln!(
+        out,
+        "nodes visited    {} ({:.2} per ray)",
+        s.nodes_visited, s.nodes_per_ray
+    )?;
+    writeln!(out, "seconds          {:.4}", s.seconds)?;
+    writeln!(out, "us per ray       {:.4}", s.us_per_ray)?;
+    writeln!(out, "us per eff. ray  {:.4}", s.us_per_effective_ray)?;
+    Ok(())
+}

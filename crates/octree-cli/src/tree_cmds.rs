@@ -1,0 +1,219 @@
+//! `octree build`, `octree info` and `octree export-leaves`.
+
+use std::io::{BufWriter, Write};
+
+use octree_core::{Form, Tree};
+use serde::Serialize;
+
+use crate::error::{CliError, stdout_error};
+use crate::{BuildArgs, ExportArgs, FormArg, InfoArgs, input, resolve_threads};
+
+pub fn build(a: &BuildArgs) -> Result<(), CliError> {
+    if !input::is_ron(&a.scene) {
+        return Err(CliError(format!(
+            "{}: expected a .ron scene file to build",
+            a.scene.display()
+        )));
+    }
+    let scene = octree_scene::Scene::load(&a.scene)?;
+    let form = a.form.map(|f| match f {
+        FormArg::Shell => Form::Shell,
+        FormArg::Volume => Form::Volume,
+    });
+    let (tree, seconds) = input::build_scene(&scene, resolve_threads(a.threads), form)?;
+    let bytes = tree.save(&a.output)?;
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let v = serde_json::json!({
+            "scene": a.scene.display().to_string(),
+            "output": a.output.display().to_string(),
+            "depth": tree.depth(),
+            "form": tree.form().name(),
+            "leaves": tree.n_leaves(),
+            "bytes_on_disk": bytes,
+            "seconds": seconds,
+        });
+        writeln!(out, "{v:#}").map_err(stdout_error)?;
+    } else {
+        writeln!(
+            out,
+            "{} -> {}: depth {}, {} form, {} leaves, {} bytes, built in {:.3} s",
+            a.scene.display(),
+            a.output.display(),
+            tree.depth(),
+            tree.form().name(),
+            tree.n_leaves(),
+            bytes,
+            seconds
+        )
+        .map_err(stdout_error)?;
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct Counts {
+    intermediate: u64,
+    interior_voxel: u64,
+    interior_term: u64,
+    boundary_voxel: u64,
+    boundary_term: u64,
+    leaves: u64,
+}
+
+#[derive(Serialize)]
+struct MemoryJson {
+    nodes: usize,
+    normal: usize,
+    colour: usize,
+    diffuse: usize,
+    total: usize,
+}
+
+impl From<octree_core::Memory> for MemoryJson {
+    fn from(m: octree_core::Memory) -> MemoryJson {
+        MemoryJson {
+            nodes: m.nodes,
+            normal: m.normal,
+            colour: m.colour,
+            diffuse: m.diffuse,
+            total: m.total(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct ChannelsJson {
+    normal: Option<String>,
+    colour: Option<String>,
+    diffuse: bool,
+}
+
+#[derive(Serialize)]
+struct FrameJson {
+    /// Integer units per world unit.
+    scale: f64,
+    /// World position of the integer origin.
+    offset: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct Info {
+    file: String,
+    depth: u8,
+    form: &'static str,
+    nodes: Counts,
+    boundary_voxels: u64,
+    channels: ChannelsJson,
+    memory: MemoryJson,
+    /// For a volume tree, the memory of its shell form.
+    shell_memory: Option<MemoryJson>,
+    bytes_on_disk: u64,
+    bytes_per_boundary_voxel: f64,
+    frame: FrameJson,
+}
+
+fn load_tree(path: &std::path::Path) -> Result<Tree, CliError> {
+    Ok(Tree::load(path)?)
+}
+
+pub fn info(a: &InfoArgs) -> Result<(), CliError> {
+    let tree = load_tree(&a.tree)?;
+    let on_disk = std::fs::metadata(&a.tree)
+        .map_err(|e| CliError(format!("{}: {e}", a.tree.display())))?
+        .len();
+    let k = tree.kind_counts();
+    let spec = tree.channel_spec();
+    let info = Info {
+        file: a.tree.display().to_string(),
+        depth: tree.depth(),
+        form: tree.form().name(),
+        nodes: Counts {
+            intermediate: k.intermediate,
+            interior_voxel: k.interior_voxel,
+            interior_term: k.interior_term,
+            boundary_voxel: k.boundary_voxel,
+            boundary_term: k.boundary_term,
+            leaves: k.leaves(),
+        },
+        boundary_voxels: k.boundary_voxel,
+        channels: ChannelsJson {
+            normal: spec.normal.map(|n| format!("{n:?}")),
+            colour: spec.colour.map(|c| format!("{c:?}")),
+            diffuse: spec.diffuse,
+        },
+        memory: tree.memory().into(),
+        shell_memory: (tree.form() == Form::Volume).then(|| tree.to_shell().memory().into()),
+        bytes_on_disk: on_disk,
+        bytes_per_boundary_voxel: if k.boundary_voxel == 0 {
+            0.0
+        } else {
+            on_disk as f64 / k.boundary_voxel as f64
+        },
+        frame: FrameJson {
+            scale: tree.frame().scale(),
+            offset: tree.frame().offset(),
+        },
+    };
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        let text = serde_json::to_string_pretty(&info).map_err(|e| CliError(format!("cannot encode JSON: {e}")))?;
+        writeln!(out, "{text}").map_err(stdout_error)?;
+        return Ok(());
+    }
+    print_info(&mut out, &info).map_err(stdout_error)
+}
+
+fn print_info(out: &mut impl Write, i: &Info) -> std::io::Result<()> {
+    let mem = |out: &mut dyn Write, label: &str, m: &MemoryJson| {
+        writeln!(
+            out,
+            "{label:<17}{} total: nodes {}, normal {}, colour {}, diffuse {}",
+            m.total, m.nodes, m.normal, m.colour, m.diffuse
+        )
+    };
+    writeln!(out, "file             {}", i.file)?;
+    writeln!(out, "depth            {}", i.depth)?;
+    writeln!(out, "form             {}", i.form)?;
+    writeln!(out, "intermediate     {}", i.nodes.intermediate)?;
+    writeln!(out, "interior voxels  {}", i.nodes.interior_voxel)?;
+    writeln!(out, "interior terms   {}", i.nodes.interior_term)?;
+    writeln!(out, "boundary voxels  {}", i.nodes.boundary_voxel)?;
+    writeln!(out, "boundary terms   {}", i.nodes.boundary_term)?;
+    writeln!(out, "leaves           {}", i.nodes.leaves)?;
+    writeln!(
+        out,
+        "channels         normal {}, colour {}, diffuse {}",
+        i.channels.normal.as_deref().unwrap_or("none"),
+        i.channels.colour.as_deref().unwrap_or("none"),
+        if i.channels.diffuse { "yes" } else { "no" }
+    )?;
+    mem(out, "memory (bytes)", &i.memory)?;
+    if let Some(s) = &i.shell_memory {
+        mem(out, "as shell (bytes)", s)?;
+    }
+    writeln!(
+        out,
+        "on disk          {} bytes ({:.2} per boundary voxel)",
+        i.bytes_on_disk, i.bytes_per_boundary_voxel
+    )?;
+    writeln!(
+        out,
+        "transform        integer = (world - offset) * scale; scale {}, offset ({}, {}, {})",
+        i.frame.scale, i.frame.offset[0], i.frame.offset[1], i.frame.offset[2]
+    )?;
+    Ok(())
+}
+
+pub fn export_leaves(a: &ExportArgs) -> Result<(), CliError> {
+    let tree = load_tree(&a.tree)?;
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let mut res = Ok(());
+    tree.for_each_leaf(|cell, kind, _leaf| {
+        if res.is_ok() {
+            let [x, y, z] = cell.cell();
+            res = writeln!(out, "{} {x} {y} {z} {}", cell.depth(), kind.name());
+        }
+    });
+    res.and_then(|()| out.flush()).map_err(stdout_error)
+}
