@@ -43,7 +43,7 @@ fn main() {
     let mut st = Stats::default();
     let start = std::time::Instant::now();
     let mut hits = 0;
-    let reps = 20;
+    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
     for _ in 0..reps {
         for r in &rays {
             hits += f(&tree, r, &mut st).is_some() as u64;
