@@ -8,6 +8,15 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use octree_core::{BuildOptions, ChannelSpec, Form, Solid, build};
+use octree_sources::field::{IsoOptions, Isosurface};
+
+/// T1 intensity (uint8) of the scalp: background is below 10, skin and
+/// tissue above 40.
+const MRI_ISO: f64 = 40.0;
+/// Bone in Hounsfield units (soft tissue is 40, bone 700).
+const CT_BONE_ISO: f64 = 300.0;
+/// Samples per axis of the CT phantom.
+const CT_SAMPLES: usize = 160;
 
 fn fixture(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -23,6 +32,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t0 = Instant::now();
     let (solid, build_depth): (Box<dyn Solid + Send>, u8) = match scene {
         "molecule" => (Box::new(octree_sources::pdb::read_pdb(fixture("1a28.pdb.gz"))?), depth),
+        "mri" => {
+            let v = octree_sources::nifti::read_nifti(fixture("colin27_t1_2mm.nii.gz"))?;
+            let opts = IsoOptions {
+                colour: [230, 190, 160],
+                ..IsoOptions::above(MRI_ISO)
+            };
+            (Box::new(Isosurface::new(&v.grid, &opts, "colin27")?), depth)
+        }
+        "ct" => {
+            let g = octree_sources::phantom::ct_phantom(CT_SAMPLES);
+            let opts = IsoOptions {
+                colour: [240, 235, 220],
+                ..IsoOptions::above(CT_BONE_ISO)
+            };
+            (Box::new(Isosurface::new(&g, &opts, "ct phantom")?), depth)
+        }
         other => return Err(format!("unknown scene {other}").into()),
     };
     let t_load = t0.elapsed();

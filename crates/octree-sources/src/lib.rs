@@ -2,8 +2,13 @@
 //!
 //! Data-driven [`Solid`](octree_core::Solid)s for the octree builder: the
 //! importers that turn real data files into something
-//! [`octree_core::build`] can classify.
+//! [`octree_core::build()`] can classify.
 //!
+//! - [`field`]: isosurfaces of a regular 3D grid of samples (trilinear
+//!   interpolation, a land/missing mask, a clip box), classified from a
+//!   min/max pyramid;
+//! - [`nifti`]: NIfTI-1 (`.nii`, `.nii.gz`) and raw volumes; [`phantom`]: a
+//!   synthetic CT phantom in Hounsfield units;
 //! - [`pdb`]: molecules from PDB `ATOM`/`HETATM` records as unions of van der
 //!   Waals spheres ([`spheres`]).
 //!
@@ -20,9 +25,13 @@
 #![forbid(unsafe_code)]
 // Per-axis loops `for a in 0..3` index several arrays (min, max, centre) in step.
 #![allow(clippy::needless_range_loop)]
-
 pub mod error;
+pub mod field;
+
+pub mod nifti;
 pub mod pdb;
+pub mod phantom;
+
 pub mod spheres;
 #[cfg(test)]
 mod testing;

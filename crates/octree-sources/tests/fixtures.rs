@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use octree_core::{BuildOptions, Form, Solid, build};
+use octree_sources::field::{IsoOptions, Isosurface};
 
 fn fixture(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -33,4 +34,21 @@ fn molecule_1a28() {
     // A compact molecule fills a good part of the cube: its surface at 32^3
     // is a few thousand cells (area of a 32-cube ball ~ 3000).
     check("1a28", &m, 5, 1_000..=20_000);
+}
+
+#[test]
+fn mri_colin27() {
+    let v = octree_sources::nifti::read_nifti(fixture("colin27_t1_2mm.nii.gz")).unwrap();
+    assert_eq!(v.grid.dims(), [91, 109, 91]);
+    assert_eq!(v.element, "uint8");
+    let s = Isosurface::new(&v.grid, &IsoOptions::above(40.0), "colin27").unwrap();
+    // The head's surface at 32^3: about its area in cells.
+    check("mri", &s, 5, 1_000..=20_000);
+}
+
+#[test]
+fn ct_phantom_bone() {
+    let g = octree_sources::phantom::ct_phantom(64);
+    let s = Isosurface::new(&g, &IsoOptions::above(300.0), "ct").unwrap();
+    check("ct", &s, 6, 2_000..=60_000);
 }
