@@ -1,8 +1,21 @@
 //! # octree-coherence
 //!
-//! Trajectory coherence: reference-ray path caches, common paths and restart
-//! at fork nodes.
+//! Trajectory coherence (paper section 5): the trajectories of reference
+//! rays, the common path of two trajectories, the restart of an intermediate
+//! ray at the fork node with a fallback to a full trace, the pixel orders of
+//! the linear and area schedules as index plans, and, beyond the paper, an
+//! exact certificate (a conservative cone over a block of rays) that tells
+//! when a restarted ray's hit is provably the first hit.
 //!
-//! What this crate must never do: know about pixels' colours or shading,
-//! spawn threads.
+//! What this crate must never do: know about colours, shading, images or
+//! threads (the schedules that use it live in `octree-render`); change what
+//! a traversal returns.
 #![forbid(unsafe_code)]
+
+pub mod beam;
+pub mod fork;
+pub mod plan;
+
+pub use beam::{Cone, clearance};
+pub use fork::{Restart, Trajectory, fork_depth, trace_between};
+pub use plan::{Step, area_plan, linear_plan};
