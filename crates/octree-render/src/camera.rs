@@ -183,7 +183,7 @@ impl Camera {
     pub fn project(&self, p: [f64; 3]) -> Option<[f64; 3]> {
         let v = sub(p, self.eye);
         let z = dot(v, self.forward);
-        if !(z > 0.0) {
+        if z.is_nan() || z <= 0.0 {
             return None;
         }
         let sx = dot(v, self.right) / z / (self.tan_half * self.aspect);

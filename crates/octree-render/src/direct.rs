@@ -208,7 +208,7 @@ impl Canvas<'_> {
             }
             let c0 = (xl - 0.5).ceil().max(0.0);
             let c1 = (xr - 0.5).floor().min(w - 1.0);
-            if !(c0 <= c1) {
+            if c0.is_nan() || c1.is_nan() || c0 > c1 {
                 continue;
             }
             for px in c0 as u32..=c1 as u32 {

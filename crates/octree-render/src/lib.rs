@@ -19,6 +19,7 @@
 #![forbid(unsafe_code)]
 
 pub mod camera;
+pub mod coherent;
 pub mod compare;
 pub mod direct;
 pub mod error;
@@ -29,6 +30,7 @@ pub mod schedule;
 pub mod shade;
 
 pub use camera::{Camera, MAX_IMAGE_SIDE};
+pub use coherent::{Coherence, CoherentSchedule};
 pub use compare::{Comparison, compare, compare_rgb};
 pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};

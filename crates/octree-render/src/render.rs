@@ -20,8 +20,8 @@ use crate::error::{RenderError, RenderErrorKind};
 use crate::schedule::{FrameContext, Provenance, Schedule, Tile, TileOut, TileStats};
 use crate::shade::Shading;
 
-/// How to run a frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How to run a frame. The default: all cores, no depth, no ids.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RenderOptions {
     /// Worker threads of the frame's own pool; 0 = one per available core.
     /// The image does not depend on it.
@@ -30,16 +30,6 @@ pub struct RenderOptions {
     pub want_depth: bool,
     /// Keep the per-pixel hit leaf id.
     pub want_ids: bool,
-}
-
-impl Default for RenderOptions {
-    fn default() -> RenderOptions {
-        RenderOptions {
-            threads: 0,
-            want_depth: false,
-            want_ids: false,
-        }
-    }
 }
 
 impl RenderOptions {

@@ -176,6 +176,9 @@ impl TileStats {
     }
 }
 
+/// A tile's buffers, row-major within the tile: colour, leaf, depth, how.
+pub(crate) type TileBuffers<'a> = (&'a [[u8; 3]], &'a [u32], &'a [f32], &'a [Provenance]);
+
 /// What a tile's schedule writes: per-pixel colour, hit leaf, depth and
 /// provenance (row-major within the tile), and counters.
 #[derive(Clone, Debug)]
@@ -288,7 +291,7 @@ impl TileOut {
     }
 
     /// The buffers, row-major within the tile: (colour, leaf, depth, how).
-    pub(crate) fn buffers(&self) -> (&[[u8; 3]], &[u32], &[f32], &[Provenance]) {
+    pub(crate) fn buffers(&self) -> TileBuffers<'_> {
         (&self.colour, &self.leaf, &self.depth, &self.how)
     }
 }

@@ -83,7 +83,15 @@ impl fmt::Display for SceneError {
                 col,
                 field,
                 message,
-            } => write!(f, "{file}:{line}:{col}: field `{field}`: {message}"),
+            } => {
+                // The path is `.` at the top level and `?` where serde could not
+                // tell (e.g. the text ended early): then there is no field to name.
+                if field.chars().all(|c| c == '.' || c == '?') {
+                    write!(f, "{file}:{line}:{col}: {message}")
+                } else {
+                    write!(f, "{file}:{line}:{col}: field `{field}`: {message}")
+                }
+            }
             SceneErrorKind::Invalid { file, field, message } => write!(f, "{file}: field `{field}`: {message}"),
             SceneErrorKind::Build { file, message } => write!(f, "{file}: cannot build the tree: {message}"),
         }

@@ -1,0 +1,362 @@
+//! Black-box tests of the `octree` binary: every subcommand, the exact
+//! `trace` / `export-leaves` formats on a known scene, and bad input (exit
+//! status and message checked; never a panic).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_octree");
+
+/// A unit box: with the default 1% margin the scene box is [-0.01, 1.01]^3,
+/// so at depth 4 a cell is 1.02 / 16 world units wide.
+const BOX_SCENE: &str = r#"Scene(
+    source: Box((min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0), colour: (10, 200, 30))),
+    depth: 4,
+    camera: (eye: (2.5, 2.0, 3.0), target: (0.5, 0.5, 0.5), fov_y: 40),
+    image: (width: 64, height: 48),
+)
+"#;
+
+/// A fresh directory for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn octree(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN).args(args).current_dir(dir).output().unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Run and expect success.
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let o = octree(dir, args);
+    assert!(o.status.success(), "octree {args:?} failed: {}", stderr(&o));
+    stdout(&o)
+}
+
+/// Run and expect a clean failure whose stderr contains every needle.
+fn fails(dir: &Path, args: &[&str], needles: &[&str]) {
+    let o = octree(dir, args);
+    let err = stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "octree {args:?}: status {:?}, stderr {err}",
+        o.status
+    );
+    assert!(!err.contains("panicked"), "octree {args:?} panicked: {err}");
+    assert_eq!(err.lines().count(), 1, "one message expected: {err}");
+    for n in needles {
+        assert!(err.contains(n), "octree {args:?}: stderr lacks {n:?}: {err}");
+    }
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    std::fs::write(dir.join(name), text).unwrap();
+    name.to_string()
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
+}
+
+/// Build the box scene into `box.oct` in `dir`.
+fn build_box(dir: &Path) {
+    write(dir, "box.ron", BOX_SCENE);
+    let out = ok(dir, &["build", "box.ron", "-o", "box.oct"]);
+    assert!(out.contains("box.oct") && out.contains("depth 4"), "{out}");
+}
+
+#[test]
+fn render_without_arguments_writes_the_default_scene() {
+    let d = temp_dir("render-default");
+    let out = ok(&d, &["render"]);
+    assert!(out.contains("default.ron") && out.contains("800x600"), "{out}");
+    assert!(is_png(&d.join("octant.png")));
+    // No temporary files are left beside the output.
+    let names: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn render_scene_with_stats_json_and_buffers() {
+    let d = temp_dir("render-json");
+    write(&d, "box.ron", BOX_SCENE);
+    let out = ok(
+        &d,
+        &[
+            "render",
+            "box.ron",
+            "-o",
+            "b.png",
+            "--width",
+            "40",
+            "--height",
+            "30",
+            "--threads",
+            "2",
+            "--json",
+            "--depth-out",
+            "b.depth",
+            "--id-out",
+            "b.ids",
+        ],
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let f = &v["frame"];
+    assert_eq!(f["width"], 40);
+    assert_eq!(f["height"], 30);
+    assert_eq!(f["pixels"], 1200);
+    assert_eq!(f["rays"], 1200);
+    assert_eq!(f["threads"], 2);
+    assert!(f["hits"].as_u64().unwrap() > 100, "{f}");
+    assert!(f["effective_rays"].as_u64().unwrap() >= f["hits"].as_u64().unwrap());
+    assert!(f["us_per_effective_ray"].as_f64().unwrap() > 0.0);
+    assert!(is_png(&d.join("b.png")));
+    let depth = std::fs::read(d.join("b.depth")).unwrap();
+    let ids = std::fs::read(d.join("b.ids")).unwrap();
+    assert_eq!((depth.len(), ids.len()), (4 * 1200, 4 * 1200));
+    // The centre pixel looks at the box: a finite depth and a real leaf.
+    let c = 4 * (15 * 40 + 20);
+    let t = f32::from_le_bytes(depth[c..c + 4].try_into().unwrap());
+    let id = u32::from_le_bytes(ids[c..c + 4].try_into().unwrap());
+    assert!(t.is_finite() && t > 0.0 && id != u32::MAX, "{t} {id}");
+    // A corner pixel sees the background.
+    assert_eq!(u32::from_le_bytes(ids[0..4].try_into().unwrap()), u32::MAX);
+    assert_eq!(f32::from_le_bytes(depth[0..4].try_into().unwrap()), f32::INFINITY);
+
+    let text = ok(&d, &["render", "box.ron", "-o", "b.png", "--stats"]);
+    for key in [
+        "rays traced",
+        "from a fork",
+        "fallbacks",
+        "effective rays",
+        "nodes visited",
+        "us per eff. ray",
+    ] {
+        assert!(text.contains(key), "--stats lacks {key}: {text}");
+    }
+}
+
+#[test]
+fn direct_renderer_with_verify() {
+    let d = temp_dir("direct");
+    write(&d, "box.ron", BOX_SCENE);
+    let out = ok(
+        &d,
+        &["render", "box.ron", "-o", "d.png", "--direct", "--verify", "--json"],
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["frame"]["schedule"], "direct");
+    assert!(v["frame"]["leaves_drawn"].as_u64().unwrap() > 0);
+    assert_eq!(v["full"]["schedule"], "full");
+    let pct = v["verify"]["differing_pct"].as_f64().unwrap();
+    assert!(pct < 2.0, "direct and ray casting differ in {pct}% of pixels");
+    assert!(is_png(&d.join("d.png")));
+    let text = ok(&d, &["render", "box.ron", "-o", "d.png", "--verify"]);
+    assert!(text.contains("verify: 0 of 3072 pixels differ"), "{text}");
+}
+
+#[test]
+fn build_info_export_and_render_an_oct() {
+    let d = temp_dir("oct");
+    build_box(&d);
+    let info = ok(&d, &["info", "box.oct"]);
+    for key in [
+        "depth            4",
+        "form             shell",
+        "boundary voxels",
+        "on disk",
+        "scale",
+    ] {
+        assert!(info.contains(key), "info lacks {key}: {info}");
+    }
+    let v: serde_json::Value = serde_json::from_str(&ok(&d, &["info", "box.oct", "--json"])).unwrap();
+    assert_eq!(v["depth"], 4);
+    assert_eq!(v["form"], "shell");
+    let bytes = std::fs::metadata(d.join("box.oct")).unwrap().len();
+    assert_eq!(v["bytes_on_disk"], bytes);
+    let scale = v["frame"]["scale"].as_f64().unwrap();
+    assert!((scale - 16384.0 / 1.02).abs() < 1e-6, "{scale}");
+    assert!((v["frame"]["offset"][0].as_f64().unwrap() + 0.01).abs() < 1e-12);
+    let leaves = v["nodes"]["leaves"].as_u64().unwrap();
+    assert!(v["nodes"]["boundary_voxel"].as_u64().unwrap() > 0);
+
+    let export = ok(&d, &["export-leaves", "box.oct"]);
+    let lines: Vec<&str> = export.lines().collect();
+    assert_eq!(lines.len() as u64, leaves);
+    for l in &lines {
+        let f: Vec<&str> = l.split(' ').collect();
+        assert_eq!(f.len(), 5, "{l}");
+        let depth: u32 = f[0].parse().unwrap();
+        assert!(depth <= 4);
+        for c in &f[1..4] {
+            assert!(c.parse::<u32>().unwrap() < 1 << depth, "{l}");
+        }
+        assert!(["boundary-voxel", "boundary-term"].contains(&f[4]), "{l}");
+    }
+    assert!(lines.contains(&"4 4 4 0 boundary-voxel"));
+
+    let volume = ok(&d, &["build", "box.ron", "-o", "vol.oct", "--form", "volume"]);
+    assert!(volume.contains("volume form"), "{volume}");
+    let vinfo = ok(&d, &["info", "vol.oct"]);
+    assert!(vinfo.contains("as shell (bytes)"), "{vinfo}");
+
+    let out = ok(
+        &d,
+        &["render", "box.oct", "-o", "o.png", "--width", "32", "--height", "24"],
+    );
+    assert!(out.contains("32x24"), "{out}");
+    assert!(is_png(&d.join("o.png")));
+}
+
+#[test]
+fn trace_prints_the_exact_format() {
+    let d = temp_dir("trace");
+    build_box(&d);
+    // Straight down +Z at (0.3, 0.3): integer x = y = 0.31 * 16384 / 1.02 =
+    // 4979.5 -> cell 4 at depth 4; it enters the scene box (and the leaf
+    // (4, 4, 0), which holds the face z = 0) at world z = -0.01, t = 4.99.
+    let rays = "# ox oy oz dx dy dz\n\
+                0.3 0.3 -5 0 0 1\n\
+                \n\
+                0.3 5 -5 0 0 1   # passes above the scene box\n\
+                0.3 0.3 5 0 0 -1\n";
+    write(&d, "rays.txt", rays);
+    let out = ok(&d, &["trace", "box.oct", "--rays", "rays.txt"]);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 3, "{out}");
+    let hit: Vec<&str> = lines[0].split(' ').collect();
+    assert_eq!(&hit[..6], &["hit", "4", "4", "4", "0", "boundary-voxel"], "{out}");
+    let t: f64 = hit[6].parse().unwrap();
+    assert!((t - 4.99).abs() < 1e-6, "{t}");
+    assert_eq!(lines[1], "miss");
+    let back: Vec<&str> = lines[2].split(' ').collect();
+    assert_eq!(&back[..6], &["hit", "4", "4", "4", "15", "boundary-voxel"], "{out}");
+
+    write(&d, "int.txt", "5000 5000 -100 0 0 1\n5000 5000 -100 0 0 -1\n");
+    let out = ok(&d, &["trace", "box.oct", "--rays", "int.txt", "--integer-frame"]);
+    assert_eq!(out, "hit 4 4 4 0 boundary-voxel 100\nmiss\n");
+}
+
+#[test]
+fn help_on_every_subcommand() {
+    let d = temp_dir("help");
+    let top = ok(&d, &["--help"]);
+    for sub in ["render", "build", "info", "trace", "export-leaves"] {
+        assert!(top.contains(sub), "{top}");
+        let h = ok(&d, &[sub, "--help"]);
+        assert!(h.contains("Usage: octree"), "{sub}: {h}");
+    }
+    assert!(ok(&d, &["trace", "--help"]).contains("hit DEPTH X Y Z KIND T"));
+    assert!(ok(&d, &["render", "--help"]).contains("little-endian f32"));
+}
+
+#[test]
+fn bad_input_fails_cleanly() {
+    let d = temp_dir("bad");
+    build_box(&d);
+    // Missing files.
+    fails(&d, &["render", "nope.ron"], &["nope.ron", "cannot read"]);
+    fails(&d, &["info", "nope.oct"], &["nope.oct"]);
+    fails(&d, &["export-leaves", "nope.oct"], &["nope.oct"]);
+    fails(&d, &["trace", "box.oct", "--rays", "nope.txt"], &["nope.txt"]);
+    fails(&d, &["render", "scene.obj"], &["scene.obj", "unknown scene type"]);
+    // Corrupt and truncated .oct files.
+    write(&d, "junk.oct", "this is not an octree");
+    fails(&d, &["info", "junk.oct"], &["junk.oct"]);
+    fails(&d, &["render", "junk.oct"], &["junk.oct"]);
+    let good = std::fs::read(d.join("box.oct")).unwrap();
+    std::fs::write(d.join("short.oct"), &good[..good.len() / 2]).unwrap();
+    fails(&d, &["trace", "short.oct", "--rays", "x"], &["short.oct"]);
+    let mut flipped = good.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    std::fs::write(d.join("flipped.oct"), &flipped).unwrap();
+    fails(&d, &["export-leaves", "flipped.oct"], &["flipped.oct"]);
+    // Malformed scenes: file, line and field.
+    let typo = BOX_SCENE.replace("fov_y: 40", "fov_y: \"wide\"");
+    write(&d, "typo.ron", &typo);
+    fails(&d, &["render", "typo.ron"], &["typo.ron:4:", "camera.fov_y"]);
+    write(&d, "unknown.ron", &BOX_SCENE.replace("depth: 4", "detph: 4"));
+    fails(
+        &d,
+        &["build", "unknown.ron", "-o", "x.oct"],
+        &["unknown.ron:3:", "detph"],
+    );
+    write(
+        &d,
+        "open.ron",
+        "Scene(\n  source: Box((min: (0, 0, 0), max: (1, 1, 1))),\n",
+    );
+    fails(&d, &["render", "open.ron"], &["open.ron:"]);
+    // NaN and zero-length camera vectors, absurd sizes and depths.
+    write(
+        &d,
+        "nan.ron",
+        &BOX_SCENE.replace("eye: (2.5, 2.0, 3.0)", "eye: (NaN, 2.0, 3.0)"),
+    );
+    fails(&d, &["render", "nan.ron"], &["nan.ron", "camera", "eye", "not finite"]);
+    write(
+        &d,
+        "up.ron",
+        &BOX_SCENE.replace("fov_y: 40", "fov_y: 40, up: (0, 0, 0)"),
+    );
+    fails(&d, &["render", "up.ron"], &["up.ron", "camera", "up", "zero length"]);
+    write(
+        &d,
+        "same.ron",
+        &BOX_SCENE.replace("target: (0.5, 0.5, 0.5)", "target: (2.5, 2.0, 3.0)"),
+    );
+    fails(&d, &["render", "same.ron"], &["same.ron", "camera", "coincide"]);
+    write(&d, "deep.ron", &BOX_SCENE.replace("depth: 4", "depth: 40"));
+    fails(&d, &["build", "deep.ron", "-o", "x.oct"], &["deep.ron", "depth", "40"]);
+    write(&d, "w0.ron", &BOX_SCENE.replace("width: 64", "width: 0"));
+    fails(&d, &["render", "w0.ron"], &["w0.ron", "image.width"]);
+    fails(&d, &["render", "box.ron", "--width", "0"], &["width 0"]);
+    fails(&d, &["render", "box.oct", "--height", "40000"], &["height 40000"]);
+    fails(
+        &d,
+        &["render", "box.ron", "--threads", "1", "-o", "no/such/dir/x.png"],
+        &["no/such/dir/x.png"],
+    );
+    // Malformed rays: file, line and field.
+    write(&d, "r1.txt", "# ok\n0 0 0 1 0 0\n0 0 zero 1 0 0\n");
+    fails(
+        &d,
+        &["trace", "box.oct", "--rays", "r1.txt"],
+        &["r1.txt:3:", "field oz", "zero"],
+    );
+    write(&d, "r2.txt", "0 0 0 1 0\n");
+    fails(
+        &d,
+        &["trace", "box.oct", "--rays", "r2.txt"],
+        &["r2.txt:1:", "6 numbers"],
+    );
+    write(&d, "r3.txt", "\n\n0 0 0 0 0 0\n");
+    fails(
+        &d,
+        &["trace", "box.oct", "--rays", "r3.txt"],
+        &["r3.txt:3:", "dx dy dz", "zero"],
+    );
+    write(&d, "r4.txt", "0 0 0 inf 0 0\n");
+    fails(
+        &d,
+        &["trace", "box.oct", "--rays", "r4.txt"],
+        &["r4.txt:1:", "field dx", "not finite"],
+    );
+    // Wrong usage is clap's business: status 2 with a usage message.
+    let o = octree(&d, &["render", "--schedule", "sideways"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("sideways"));
+}
