@@ -1,11 +1,14 @@
 //! The error type of `octree-core`.
 
 use std::fmt;
+use std::path::{Path, PathBuf};
 
 /// An error from building, validating, reading or writing a tree.
 #[derive(Debug)]
 pub struct Error {
     kind: ErrorKind,
+    /// The file being read or written, when there was one.
+    path: Option<PathBuf>,
 }
 
 /// What went wrong.
@@ -43,7 +46,13 @@ pub enum ErrorKind {
 
 impl Error {
     pub(crate) fn new(kind: ErrorKind) -> Error {
-        Error { kind }
+        Error { kind, path: None }
+    }
+
+    /// The same error, naming the file it came from.
+    pub(crate) fn with_path(mut self, path: &Path) -> Error {
+        self.path = Some(path.to_path_buf());
+        self
     }
 
     /// A corrupt-field error.
@@ -58,10 +67,19 @@ impl Error {
     pub fn kind(&self) -> &ErrorKind {
         &self.kind
     }
+
+    /// The file being read or written when the error happened (set by
+    /// `Tree::load` and `Tree::save`), if any.
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(p) = &self.path {
+            write!(f, "{}: ", p.display())?;
+        }
         match &self.kind {
             ErrorKind::Invalid(m) => write!(f, "invalid tree: {m}"),
             ErrorKind::Options(m) => write!(f, "invalid build options: {m}"),

@@ -1,1 +1,1223 @@
-//! The `.oct` file format (placeholder until the storage work lands).
+//! The `.oct` file format: a [`Tree`] to and from bytes, and atomic saving
+//! and loading of files.
+//!
+//! The byte-level specification is `docs/FORMAT.md`; this module is its only
+//! implementation and the two must change together. In short: an 8-byte
+//! magic, a format version, a fixed 84-byte header (form, depth, root,
+//! channel layout, frame, counts, file length) with its own CRC-32, then one
+//! section per stored array (node masks, then each channel), each a 24-byte
+//! section header (id, decoded length, stored length, CRC-32) and a zstd
+//! frame. Before compression every array is reordered and transformed so that
+//! zstd sees long runs: masks are split into byte planes, channel values are
+//! put boundary leaves first and delta-coded per component.
+//!
+//! Loading trusts nothing: every count and length is checked against the
+//! header, the file size and hard limits before anything is allocated or
+//! indexed, every checksum is verified before any payload is decompressed,
+//! and the result goes through [`Tree::from_bfs`], which validates the
+//! structure. Any fault is a typed [`Error`]; nothing here panics on input.
+//!
+//! Not here: which files a program reads or where it keeps them (the caller
+//! picks the path); memory mapping; partial or streaming loads.
+
+use std::fs;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::channel::{Channels, ColourEncoding, Colours, NormalEncoding, Normals};
+use crate::error::{Error, ErrorKind};
+use crate::frame::{Frame, MAX_DEPTH};
+use crate::node::{Masks, NodeKind};
+use crate::tree::{Form, Root, Tree};
+
+/// The first eight bytes of every `.oct` file.
+///
+/// Built like PNG's signature: the high-bit first byte catches 7-bit
+/// channels, `\r\n` and the lone `\n` catch line-ending conversion, and `^Z`
+/// stops `type` on old DOS consoles.
+pub const MAGIC: [u8; 8] = *b"\x89OCT\r\n\x1a\n";
+
+/// The format version this build writes and the only one it reads.
+///
+/// Policy (`docs/FORMAT.md`): any change to the bytes (header, sections,
+/// transforms, limits a writer may rely on) increments it; readers reject
+/// every version they do not know with [`ErrorKind::Version`].
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Bytes in the fixed header, including magic, version and header CRC.
+pub const HEADER_LEN: usize = 84;
+
+/// Bytes in each section header.
+pub const SECTION_HEADER_LEN: usize = 24;
+
+/// The most decoded (decompressed) bytes a reader accepts in one file, summed
+/// over all sections: 4 GiB. A limit of this reader, not of the format.
+pub const MAX_DECODED_BYTES: u64 = 1 << 32;
+
+/// The most decoded bytes one stored (compressed) byte may stand for.
+///
+/// A zstd block holds at most 128 KiB and costs at least 4 bytes (a 3-byte
+/// block header and one RLE byte), and a frame adds a header of at least 6
+/// bytes, so no valid frame expands by `2^15` or more. A section claiming
+/// more is rejected before its buffer is allocated: a small file cannot make
+/// the reader reserve a huge one.
+pub const MAX_EXPANSION: u64 = 1 << 15;
+
+/// zstd level used by [`Tree::to_bytes`] (see `docs/FORMAT.md` for the
+/// measurements behind it).
+pub const ZSTD_LEVEL: i32 = 7;
+
+/// The most nodes `Tree::from_bfs` accepts.
+const MAX_NODES: u64 = u32::MAX as u64 / 2;
+
+const FORM_VOLUME: u8 = 0;
+const FORM_SHELL: u8 = 1;
+
+const ROOT_EMPTY: u8 = 0;
+const ROOT_LEAF: u8 = 1;
+const ROOT_NODE: u8 = 2;
+
+const NORMAL_NONE: u8 = 0;
+const NORMAL_F32X3: u8 = 1;
+const NORMAL_OCT32: u8 = 2;
+const NORMAL_OCT16: u8 = 3;
+
+const COLOUR_NONE: u8 = 0;
+const COLOUR_RGB8: u8 = 1;
+const COLOUR_PALETTE: u8 = 2;
+
+/// The most colours in a palette.
+const MAX_PALETTE: u16 = 256;
+
+// Byte offsets of the header fields (the table in `docs/FORMAT.md`).
+const OFF_VERSION: usize = 8;
+const OFF_FILE_LEN: usize = 72;
+const OFF_HEADER_CRC: usize = 80;
+const _: () = assert!(OFF_HEADER_CRC + 4 == HEADER_LEN);
+
+/// One stored array. Sections appear in the order of this enum, each exactly
+/// when the header's channel layout says so.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SectionId {
+    Masks,
+    Normals,
+    Palette,
+    Colours,
+    Diffuse,
+}
+
+impl SectionId {
+    /// The four ASCII bytes that open the section header.
+    fn tag(self) -> [u8; 4] {
+        match self {
+            SectionId::Masks => *b"MASK",
+            SectionId::Normals => *b"NORM",
+            SectionId::Palette => *b"PALT",
+            SectionId::Colours => *b"COLR",
+            SectionId::Diffuse => *b"DIFF",
+        }
+    }
+
+    /// The name used in errors.
+    fn name(self) -> &'static str {
+        match self {
+            SectionId::Masks => "MASK (node masks)",
+            SectionId::Normals => "NORM (normals)",
+            SectionId::Palette => "PALT (palette)",
+            SectionId::Colours => "COLR (colours)",
+            SectionId::Diffuse => "DIFF (diffuse)",
+        }
+    }
+}
+
+/// Everything the fixed header says about a tree: enough to know which
+/// sections follow and exactly how long each is once decoded.
+///
+/// Invariant (checked by [`Layout::check`] for read headers, true by
+/// construction for written ones): the counts agree with the root and depth
+/// and lie within the reader's limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Layout {
+    form: Form,
+    depth: u8,
+    root: Root,
+    normal: Option<NormalEncoding>,
+    colour: Option<ColourEncoding>,
+    diffuse: bool,
+    palette_len: u16,
+    scale: f64,
+    offset: [f64; 3],
+    n_nodes: u64,
+    n_leaves: u64,
+}
+
+impl Layout {
+    fn of(tree: &Tree) -> Layout {
+        let spec = tree.channel_spec();
+        let palette_len = match &tree.channels().colour {
+            Some(Colours::Palette { palette, .. }) => palette.len() as u16,
+            _ => 0,
+        };
+        Layout {
+            form: tree.form(),
+            depth: tree.depth(),
+            root: tree.root(),
+            normal: spec.normal,
+            colour: spec.colour,
+            diffuse: spec.diffuse,
+            palette_len,
+            scale: tree.frame().scale(),
+            offset: tree.frame().offset(),
+            n_nodes: tree.nodes().len() as u64,
+            n_leaves: tree.n_leaves() as u64,
+        }
+    }
+
+    /// The sections this layout calls for and the decoded length of each, in
+    /// file order. O(1), at most five entries.
+    fn sections(&self) -> Vec<(SectionId, u64)> {
+        let n = self.n_leaves;
+        let mut s = vec![(SectionId::Masks, 4 * self.n_nodes)];
+        if let Some(enc) = self.normal {
+            s.push((SectionId::Normals, n * enc.bytes() as u64));
+        }
+        match self.colour {
+            None => {}
+            Some(ColourEncoding::Rgb8) => s.push((SectionId::Colours, 3 * n)),
+            Some(ColourEncoding::Palette) => {
+                s.push((SectionId::Palette, 3 * self.palette_len as u64));
+                s.push((SectionId::Colours, n));
+            }
+        }
+        if self.diffuse {
+            s.push((SectionId::Diffuse, n));
+        }
+        s
+    }
+
+    /// The header bytes, CRC included.
+    fn write(&self, n_sections: u8, file_len: u64) -> [u8; HEADER_LEN] {
+        let mut h = Vec::with_capacity(HEADER_LEN);
+        h.extend_from_slice(&MAGIC);
+        h.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        debug_assert_eq!(h.len(), OFF_VERSION + 4);
+        h.push(match self.form {
+            Form::Volume => FORM_VOLUME,
+            Form::Shell => FORM_SHELL,
+        });
+        h.push(self.depth);
+        let (root, root_kind) = match self.root {
+            Root::Empty => (ROOT_EMPTY, 0),
+            Root::Leaf(kind) => (ROOT_LEAF, kind as u8),
+            Root::Node => (ROOT_NODE, 0),
+        };
+        h.push(root);
+        h.push(root_kind);
+        h.push(match self.normal {
+            None => NORMAL_NONE,
+            Some(NormalEncoding::F32x3) => NORMAL_F32X3,
+            Some(NormalEncoding::Oct32) => NORMAL_OCT32,
+            Some(NormalEncoding::Oct16) => NORMAL_OCT16,
+        });
+        h.push(match self.colour {
+            None => COLOUR_NONE,
+            Some(ColourEncoding::Rgb8) => COLOUR_RGB8,
+            Some(ColourEncoding::Palette) => COLOUR_PALETTE,
+        });
+        h.push(self.diffuse as u8);
+        h.push(n_sections);
+        h.extend_from_slice(&self.palette_len.to_le_bytes());
+        h.extend_from_slice(&0u16.to_le_bytes());
+        h.extend_from_slice(&self.scale.to_le_bytes());
+        for o in self.offset {
+            h.extend_from_slice(&o.to_le_bytes());
+        }
+        h.extend_from_slice(&self.n_nodes.to_le_bytes());
+        h.extend_from_slice(&self.n_leaves.to_le_bytes());
+        debug_assert_eq!(h.len(), OFF_FILE_LEN);
+        h.extend_from_slice(&file_len.to_le_bytes());
+        let crc = crc32(&h);
+        h.extend_from_slice(&crc.to_le_bytes());
+        let mut out = [0u8; HEADER_LEN];
+        out.copy_from_slice(&h);
+        out
+    }
+
+    /// Parse the header fields after magic and version (which the caller has
+    /// checked, with the header CRC) and check them against each other and
+    /// the reader's limits. Returns the layout, the section count and the
+    /// recorded file length.
+    fn read(r: &mut Reader<'_>) -> Result<(Layout, u8, u64), Error> {
+        let form = match r.u8("form")? {
+            FORM_VOLUME => Form::Volume,
+            FORM_SHELL => Form::Shell,
+            v => return Err(Error::corrupt("form", format!("unknown code {v}"))),
+        };
+        let depth = r.u8("depth")?;
+        if depth > MAX_DEPTH {
+            return Err(Error::corrupt(
+                "depth",
+                format!("{depth} exceeds the maximum {MAX_DEPTH}"),
+            ));
+        }
+        let root_code = r.u8("root")?;
+        let kind_code = r.u8("root leaf kind")?;
+        let root = match (root_code, kind_code) {
+            (ROOT_EMPTY, 0) => Root::Empty,
+            (ROOT_NODE, 0) => Root::Node,
+            (ROOT_LEAF, k) => match NodeKind::from_code(k) {
+                Some(kind) if kind.is_leaf() => Root::Leaf(kind),
+                _ => return Err(Error::corrupt("root leaf kind", format!("{k} is not a leaf kind"))),
+            },
+            (ROOT_EMPTY | ROOT_NODE, k) => {
+                return Err(Error::corrupt(
+                    "root leaf kind",
+                    format!("{k} given for a root that is no leaf"),
+                ));
+            }
+            (v, _) => return Err(Error::corrupt("root", format!("unknown code {v}"))),
+        };
+        let normal = match r.u8("normal encoding")? {
+            NORMAL_NONE => None,
+            NORMAL_F32X3 => Some(NormalEncoding::F32x3),
+            NORMAL_OCT32 => Some(NormalEncoding::Oct32),
+            NORMAL_OCT16 => Some(NormalEncoding::Oct16),
+            v => return Err(Error::corrupt("normal encoding", format!("unknown code {v}"))),
+        };
+        let colour = match r.u8("colour encoding")? {
+            COLOUR_NONE => None,
+            COLOUR_RGB8 => Some(ColourEncoding::Rgb8),
+            COLOUR_PALETTE => Some(ColourEncoding::Palette),
+            v => return Err(Error::corrupt("colour encoding", format!("unknown code {v}"))),
+        };
+        let diffuse = match r.u8("diffuse")? {
+            0 => false,
+            1 => true,
+            v => return Err(Error::corrupt("diffuse", format!("{v} is neither 0 nor 1"))),
+        };
+        let n_sections = r.u8("section count")?;
+        let palette_len = r.u16("palette length")?;
+        let reserved = r.u16("reserved")?;
+        if reserved != 0 {
+            return Err(Error::corrupt(
+                "reserved",
+                format!("{reserved:#06x} where 0 is required"),
+            ));
+        }
+        let scale = r.f64("frame scale")?;
+        let offset = [r.f64("frame offset")?, r.f64("frame offset")?, r.f64("frame offset")?];
+        let n_nodes = r.u64("node count")?;
+        let n_leaves = r.u64("leaf count")?;
+        let file_len = r.u64("file length")?;
+        let layout = Layout {
+            form,
+            depth,
+            root,
+            normal,
+            colour,
+            diffuse,
+            palette_len,
+            scale,
+            offset,
+            n_nodes,
+            n_leaves,
+        };
+        layout.check()?;
+        Ok((layout, n_sections, file_len))
+    }
+
+    /// Check the counts against the root, the depth and the reader's limits,
+    /// so that nothing sized by them can be absurd. O(1).
+    fn check(&self) -> Result<(), Error> {
+        let (n_nodes, n_leaves) = (self.n_nodes, self.n_leaves);
+        match self.root {
+            Root::Empty if n_nodes != 0 || n_leaves != 0 => {
+                return Err(Error::corrupt(
+                    "node and leaf counts",
+                    format!("{n_nodes} nodes and {n_leaves} leaves under an empty root"),
+                ));
+            }
+            Root::Leaf(_) if n_nodes != 0 || n_leaves != 1 => {
+                return Err(Error::corrupt(
+                    "node and leaf counts",
+                    format!("{n_nodes} nodes and {n_leaves} leaves under a leaf root (0 and 1 required)"),
+                ));
+            }
+            Root::Node => {
+                // A full tree of nodes above the depth limit holds
+                // (8^depth - 1) / 7 nodes; each node adds at most seven
+                // children to the one slot it fills.
+                let full = if self.depth >= 12 {
+                    u64::MAX
+                } else {
+                    (8u64.pow(self.depth as u32) - 1) / 7
+                };
+                let max_nodes = full.min(MAX_NODES);
+                if n_nodes == 0 || n_nodes > max_nodes {
+                    return Err(Error::corrupt(
+                        "node count",
+                        format!("{n_nodes} nodes (1..={max_nodes} possible at depth {})", self.depth),
+                    ));
+                }
+                let max_leaves = (7 * n_nodes + 1).min(u32::MAX as u64);
+                if n_leaves == 0 || n_leaves > max_leaves {
+                    return Err(Error::corrupt(
+                        "leaf count",
+                        format!("{n_leaves} leaves for {n_nodes} nodes (1..={max_leaves} possible)"),
+                    ));
+                }
+            }
+            _ => {}
+        }
+        match self.colour {
+            Some(ColourEncoding::Palette) if self.palette_len > MAX_PALETTE => {
+                return Err(Error::corrupt(
+                    "palette length",
+                    format!("{} colours (at most {MAX_PALETTE})", self.palette_len),
+                ));
+            }
+            Some(ColourEncoding::Palette) => {}
+            _ if self.palette_len != 0 => {
+                return Err(Error::corrupt(
+                    "palette length",
+                    format!("{} colours without a palette colour channel", self.palette_len),
+                ));
+            }
+            _ => {}
+        }
+        // Counts are below 2^32, so this sum cannot overflow.
+        let total: u64 = self.sections().iter().map(|s| s.1).sum();
+        if total > MAX_DECODED_BYTES {
+            return Err(Error::corrupt(
+                "node and leaf counts",
+                format!("{total} decoded bytes exceed this reader's limit of {MAX_DECODED_BYTES}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Tree {
+    /// The tree as an `.oct` file (`docs/FORMAT.md`), compressed at
+    /// [`ZSTD_LEVEL`]. The bytes depend only on the tree: equal trees give
+    /// equal bytes.
+    ///
+    /// # Panics
+    /// Only if zstd fails on an in-memory buffer (out of memory).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        encode(self, ZSTD_LEVEL)
+    }
+
+    /// A tree from the bytes of an `.oct` file, validated completely.
+    ///
+    /// Memory: at most the decoded size of the sections (bounded by
+    /// [`MAX_DECODED_BYTES`] and by [`MAX_EXPANSION`] times the input length)
+    /// plus the tree itself.
+    ///
+    /// # Errors
+    /// [`ErrorKind::NotOct`] for a wrong magic, [`ErrorKind::Version`] for an
+    /// unknown version, [`ErrorKind::Truncated`] for bytes that end early,
+    /// [`ErrorKind::Checksum`] for a header or section whose CRC does not
+    /// match, [`ErrorKind::Corrupt`] for any field or structure that cannot
+    /// be right (trailing bytes, lengths that disagree with the header, bad
+    /// zstd data, broken tree invariants).
+    pub fn from_bytes(bytes: &[u8]) -> Result<Tree, Error> {
+        decode(bytes)
+    }
+
+    /// Write the tree to `path` atomically: the bytes go to a new temporary
+    /// file in the same folder, which is flushed to disk (`fsync`) and then
+    /// renamed over `path`. On failure the temporary file is removed and
+    /// whatever was at `path` is untouched. Returns the bytes written.
+    ///
+    /// # Errors
+    /// [`ErrorKind::Io`], with [`Error::path`] naming `path`.
+    pub fn save(&self, path: &Path) -> Result<u64, Error> {
+        let bytes = self.to_bytes();
+        write_atomic(path, &bytes).map_err(|e| Error::from(e).with_path(path))?;
+        Ok(bytes.len() as u64)
+    }
+
+    /// Read and validate the `.oct` file at `path`.
+    ///
+    /// # Errors
+    /// [`ErrorKind::Io`] if the file cannot be read, or any error of
+    /// [`Tree::from_bytes`]; either way [`Error::path`] names `path`.
+    pub fn load(path: &Path) -> Result<Tree, Error> {
+        let bytes = fs::read(path).map_err(|e| Error::from(e).with_path(path))?;
+        Tree::from_bytes(&bytes).map_err(|e| e.with_path(path))
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Writing
+
+fn encode(tree: &Tree, level: i32) -> Vec<u8> {
+    let layout = Layout::of(tree);
+    let masks = tree.masks();
+    let order = LeafOrder::of(tree.root(), &masks, tree.n_leaves() as usize)
+        .expect("a valid tree's masks name exactly its leaves");
+    let ch = tree.channels();
+    let mut payloads: Vec<(SectionId, Vec<u8>)> = vec![(SectionId::Masks, encode_masks(&masks))];
+    if let Some(n) = &ch.normal {
+        payloads.push((SectionId::Normals, encode_normals(n, &order)));
+    }
+    match &ch.colour {
+        None => {}
+        Some(Colours::Rgb8(v)) => payloads.push((SectionId::Colours, delta_planes(&order.apply(v)))),
+        Some(Colours::Palette { palette, index }) => {
+            payloads.push((SectionId::Palette, palette.iter().flatten().copied().collect()));
+            payloads.push((SectionId::Colours, delta_planes(&order.apply(index).map_into())));
+        }
+    }
+    if let Some(d) = &ch.diffuse {
+        payloads.push((SectionId::Diffuse, delta_planes(&order.apply(d).map_into())));
+    }
+    debug_assert_eq!(
+        payloads.iter().map(|(id, p)| (*id, p.len() as u64)).collect::<Vec<_>>(),
+        layout.sections()
+    );
+
+    let mut zc = zstd::bulk::Compressor::new(level).expect("a valid zstd level");
+    let stored: Vec<(SectionId, u64, Vec<u8>)> = payloads
+        .into_iter()
+        .map(|(id, p)| {
+            let z = zc.compress(&p).expect("zstd compresses an in-memory buffer");
+            debug_assert!((p.len() as u64) < (z.len() as u64).max(1) * MAX_EXPANSION);
+            (id, p.len() as u64, z)
+        })
+        .collect();
+    let file_len = HEADER_LEN + stored.iter().map(|s| SECTION_HEADER_LEN + s.2.len()).sum::<usize>();
+    let mut out = Vec::with_capacity(file_len);
+    out.extend_from_slice(&layout.write(stored.len() as u8, file_len as u64));
+    for (id, decoded_len, z) in &stored {
+        let mut h = [0u8; SECTION_HEADER_LEN];
+        h[0..4].copy_from_slice(&id.tag());
+        h[4..12].copy_from_slice(&decoded_len.to_le_bytes());
+        h[12..20].copy_from_slice(&(z.len() as u64).to_le_bytes());
+        let crc = Crc32::new().update(&h[..20]).update(z).finish();
+        h[20..24].copy_from_slice(&crc.to_le_bytes());
+        out.extend_from_slice(&h);
+        out.extend_from_slice(z);
+    }
+    debug_assert_eq!(out.len(), file_len);
+    out
+}
+
+/// Four byte planes: every node's child mask, then leaf masks, then
+/// `leaf ^ boundary` (zero in a shell), then term masks.
+fn encode_masks(masks: &[Masks]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(masks.len() * 4);
+    out.extend(masks.iter().map(|m| m.child));
+    out.extend(masks.iter().map(|m| m.leaf));
+    out.extend(masks.iter().map(|m| m.leaf ^ m.boundary));
+    out.extend(masks.iter().map(|m| m.term));
+    out
+}
+
+fn encode_normals(n: &Normals, order: &LeafOrder) -> Vec<u8> {
+    match n {
+        // Per component: zigzag differences of the bit patterns (as
+        // integers, so neighbouring values differ in the low bytes only),
+        // split into byte planes, low byte first. On spheres with an
+        // off-centre frame this beat raw, interleaved, XOR-coded and plain
+        // byte-plane layouts (see FORMAT.md).
+        Normals::F32x3(v) => {
+            let v = order.apply(v);
+            let mut out = Vec::with_capacity(v.len() * 12);
+            for c in 0..3 {
+                let comp: Vec<u32> = v.iter().map(|n| n[c].to_bits()).collect();
+                let zz = zigzag_delta_u32(&comp);
+                for shift in [0, 8, 16, 24] {
+                    out.extend(zz.iter().map(|&z| (z >> shift) as u8));
+                }
+            }
+            out
+        }
+        Normals::Oct32(v) => {
+            let v = order.apply(v);
+            let mut out = Vec::with_capacity(v.len() * 4);
+            for shift in [16, 0] {
+                let comp: Vec<u16> = v.iter().map(|&x| (x >> shift) as u16).collect();
+                let zz = zigzag_delta_u16(&comp);
+                out.extend(zz.iter().map(|&z| z as u8));
+                out.extend(zz.iter().map(|&z| (z >> 8) as u8));
+            }
+            out
+        }
+        Normals::Oct16(v) => {
+            let uv: Vec<[u8; 2]> = order.apply(v).iter().map(|&x| [(x >> 8) as u8, x as u8]).collect();
+            delta_planes(&uv)
+        }
+    }
+}
+
+/// Byte planes of `N`-byte records, each plane delta-coded: byte `k` of
+/// record `i` is stored as `v[i][k] - v[i - 1][k]` (wrapping; `v[-1] = 0`).
+fn delta_planes<const N: usize>(v: &[[u8; N]]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(v.len() * N);
+    for k in 0..N {
+        let mut prev = 0u8;
+        out.extend(v.iter().map(|x| {
+            let d = x[k].wrapping_sub(prev);
+            prev = x[k];
+            d
+        }));
+    }
+    out
+}
+
+/// Wrapping differences with the previous value, zigzag-mapped so that small
+/// negative steps become small codes (`0, -1, 1, -2` -> `0, 1, 2, 3`).
+fn zigzag_delta_u16(v: &[u16]) -> Vec<u16> {
+    let mut prev = 0u16;
+    v.iter()
+        .map(|&x| {
+            let d = x.wrapping_sub(prev) as i16;
+            prev = x;
+            ((d << 1) ^ (d >> 15)) as u16
+        })
+        .collect()
+}
+
+/// [`zigzag_delta_u16`] for 32-bit values.
+fn zigzag_delta_u32(v: &[u32]) -> Vec<u32> {
+    let mut prev = 0u32;
+    v.iter()
+        .map(|&x| {
+            let d = x.wrapping_sub(prev) as i32;
+            prev = x;
+            ((d << 1) ^ (d >> 31)) as u32
+        })
+        .collect()
+}
+
+/// Write `bytes` to `path` through a fresh temporary file beside it.
+fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let (tmp_path, mut file) = create_temp(dir, name)?;
+    let res = file.write_all(bytes).and_then(|()| file.sync_all()).and_then(|()| {
+        drop(file);
+        fs::rename(&tmp_path, path)
+    });
+    if let Err(e) = res {
+        // Best effort: the original error is the one worth reporting.
+        let _ = fs::remove_file(&tmp_path);
+        return Err(e);
+    }
+    sync_dir(dir);
+    Ok(())
+}
+
+/// A new file `.<name>.<pid>.<n>.tmp` in `dir`, created exclusively so that
+/// concurrent writers (threads or processes) never share one.
+fn create_temp(dir: &Path, name: &std::ffi::OsStr) -> io::Result<(PathBuf, fs::File)> {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let mut tries = 0;
+    loop {
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{}.{}.{n}.tmp", name.to_string_lossy(), std::process::id()));
+        match fs::OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && tries < 100 => tries += 1,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Flush the folder entry of a rename to disk where the platform allows it.
+/// Best effort: the file itself is complete and in place already, and some
+/// file systems refuse to sync a folder.
+fn sync_dir(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(d) = fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+}
+
+// ---------------------------------------------------------------------------
+// Reading
+
+fn decode(bytes: &[u8]) -> Result<Tree, Error> {
+    let mut r = Reader::new(bytes);
+    if bytes.len() < MAGIC.len() {
+        return Err(if MAGIC.starts_with(bytes) {
+            truncated("magic")
+        } else {
+            Error::new(ErrorKind::NotOct)
+        });
+    }
+    if r.take(MAGIC.len(), "magic")? != MAGIC {
+        return Err(Error::new(ErrorKind::NotOct));
+    }
+    let version = r.u32("format version")?;
+    if version != FORMAT_VERSION {
+        return Err(Error::new(ErrorKind::Version(version)));
+    }
+    let header = bytes.get(..HEADER_LEN).ok_or_else(|| truncated("header"))?;
+    let (covered, crc) = header.split_at(OFF_HEADER_CRC);
+    if crc32(covered) != le_u32(crc) {
+        return Err(Error::new(ErrorKind::Checksum {
+            section: "header".into(),
+        }));
+    }
+    let (layout, n_sections, file_len) = Layout::read(&mut r)?;
+    r.u32("header checksum")?;
+    debug_assert_eq!(r.pos, HEADER_LEN);
+    let len = bytes.len() as u64;
+    if file_len > len {
+        return Err(truncated(&format!("the file ({len} of {file_len} bytes present)")));
+    }
+    if file_len < len {
+        return Err(Error::corrupt(
+            "file length",
+            format!(
+                "{} trailing bytes after the {file_len} the header records",
+                len - file_len
+            ),
+        ));
+    }
+    let expected = layout.sections();
+    if n_sections as usize != expected.len() {
+        return Err(Error::corrupt(
+            "section count",
+            format!("{n_sections} where the channel layout calls for {}", expected.len()),
+        ));
+    }
+
+    let mut zd = zstd::bulk::Decompressor::new().map_err(|e| Error::corrupt("zstd", e.to_string()))?;
+    let mut payloads = Vec::with_capacity(expected.len());
+    for &(id, want_len) in &expected {
+        payloads.push(read_section(&mut r, &mut zd, id, want_len)?);
+    }
+    if r.remaining() != 0 {
+        return Err(Error::corrupt(
+            "file length",
+            format!("{} bytes after the last section", r.remaining()),
+        ));
+    }
+
+    let mut payloads = payloads.into_iter();
+    let mut next = || payloads.next().unwrap_or_default();
+    let masks = decode_masks(&next());
+    let order = LeafOrder::of(layout.root, &masks, layout.n_leaves as usize)?;
+    let mut channels = Channels::default();
+    if let Some(enc) = layout.normal {
+        channels.normal = Some(decode_normals(enc, &next(), &order));
+    }
+    match layout.colour {
+        None => {}
+        Some(ColourEncoding::Rgb8) => {
+            channels.colour = Some(Colours::Rgb8(order.unapply(&undelta_planes::<3>(&next()))));
+        }
+        Some(ColourEncoding::Palette) => {
+            let palette = records::<3>(&next());
+            let index = order.unapply(&undelta_planes::<1>(&next())).map_from();
+            channels.colour = Some(Colours::Palette { palette, index });
+        }
+    }
+    if layout.diffuse {
+        channels.diffuse = Some(order.unapply(&undelta_planes::<1>(&next())).map_from());
+    }
+    let frame = Frame::new(layout.scale, layout.offset).ok_or_else(|| {
+        Error::corrupt(
+            "frame",
+            format!(
+                "scale {} and offset {:?}: the scale must be finite and positive, the offset finite",
+                layout.scale, layout.offset
+            ),
+        )
+    })?;
+    Tree::from_bfs(layout.form, layout.depth, frame, layout.root, &masks, channels).map_err(|e| match e.kind() {
+        ErrorKind::Invalid(msg) => Error::corrupt("tree", msg.clone()),
+        _ => e,
+    })
+}
+
+/// Read, check and decompress one section whose decoded length must be
+/// `want_len`. The CRC is checked before the header's meaning, so any
+/// damage to a section reads as a checksum error.
+fn read_section(
+    r: &mut Reader<'_>,
+    zd: &mut zstd::bulk::Decompressor<'_>,
+    id: SectionId,
+    want_len: u64,
+) -> Result<Vec<u8>, Error> {
+    let name = id.name();
+    let head = r.take(SECTION_HEADER_LEN, &format!("the header of section {name}"))?;
+    let (tag, rest) = head.split_at(4);
+    let (decoded_len, rest) = rest.split_at(8);
+    let (stored_len, crc) = rest.split_at(8);
+    let (decoded_len, stored_len) = (le_u64(decoded_len), le_u64(stored_len));
+    if stored_len > r.remaining() as u64 {
+        return Err(truncated(&format!(
+            "section {name} ({} of {stored_len} stored bytes present)",
+            r.remaining()
+        )));
+    }
+    let stored = r.take(stored_len as usize, name)?;
+    let sum = Crc32::new().update(&head[..20]).update(stored).finish();
+    if sum != le_u32(crc) {
+        return Err(Error::new(ErrorKind::Checksum { section: name.into() }));
+    }
+    if tag != id.tag() {
+        return Err(Error::corrupt(
+            "section id",
+            format!("{:?} where {name} belongs", String::from_utf8_lossy(tag)),
+        ));
+    }
+    if decoded_len != want_len {
+        return Err(Error::corrupt(
+            format!("decoded length of section {name}"),
+            format!("{decoded_len} bytes where the header's counts call for {want_len}"),
+        ));
+    }
+    if want_len >= stored_len.saturating_mul(MAX_EXPANSION) {
+        return Err(Error::corrupt(
+            format!("stored length of section {name}"),
+            format!("{stored_len} zstd bytes cannot decode to {want_len}"),
+        ));
+    }
+    // `want_len` is within MAX_DECODED_BYTES (Layout::check) and within
+    // MAX_EXPANSION times bytes that exist, so this allocation is bounded by
+    // the input.
+    let out = zd
+        .decompress(stored, want_len as usize)
+        .map_err(|e| Error::corrupt(format!("zstd data of section {name}"), e.to_string()))?;
+    if out.len() as u64 != want_len {
+        return Err(Error::corrupt(
+            format!("zstd data of section {name}"),
+            format!("decodes to {} bytes, not {want_len}", out.len()),
+        ));
+    }
+    Ok(out)
+}
+
+/// Inverse of [`encode_masks`]. `b.len()` is a multiple of 4 (checked by
+/// [`read_section`]); no indexing.
+fn decode_masks(b: &[u8]) -> Vec<Masks> {
+    let n = b.len() / 4;
+    let (child, rest) = b.split_at(n);
+    let (leaf, rest) = rest.split_at(n);
+    let (interior, term) = rest.split_at(n);
+    child
+        .iter()
+        .zip(leaf)
+        .zip(interior)
+        .zip(term)
+        .map(|(((&child, &leaf), &interior), &term)| Masks {
+            child,
+            leaf,
+            boundary: leaf ^ interior,
+            term,
+        })
+        .collect()
+}
+
+fn decode_normals(enc: NormalEncoding, b: &[u8], order: &LeafOrder) -> Normals {
+    match enc {
+        NormalEncoding::F32x3 => {
+            let n = b.len() / 12;
+            let comps: Vec<Vec<u32>> = b
+                .chunks_exact(4 * n.max(1))
+                .map(|p| {
+                    let (b0, rest) = p.split_at(n);
+                    let (b1, rest) = rest.split_at(n);
+                    let (b2, b3) = rest.split_at(n);
+                    let zz: Vec<u32> = b0
+                        .iter()
+                        .zip(b1)
+                        .zip(b2)
+                        .zip(b3)
+                        .map(|(((&a, &b), &c), &d)| u32::from_le_bytes([a, b, c, d]))
+                        .collect();
+                    unzigzag_delta_u32(&zz)
+                })
+                .collect();
+            let v: Vec<[f32; 3]> = match comps.as_slice() {
+                [x, y, z] => x
+                    .iter()
+                    .zip(y)
+                    .zip(z)
+                    .map(|((&x, &y), &z)| [x, y, z].map(f32::from_bits))
+                    .collect(),
+                _ => Vec::new(),
+            };
+            Normals::F32x3(order.unapply(&v))
+        }
+        NormalEncoding::Oct32 => {
+            let n = b.len() / 4;
+            let (u, v) = b.split_at(2 * n);
+            let comp = |p: &[u8]| {
+                let (lo, hi) = p.split_at(n);
+                let zz: Vec<u16> = lo.iter().zip(hi).map(|(&l, &h)| u16::from_le_bytes([l, h])).collect();
+                unzigzag_delta_u16(&zz)
+            };
+            let (u, v) = (comp(u), comp(v));
+            let codes: Vec<u32> = u.iter().zip(&v).map(|(&u, &v)| (u as u32) << 16 | v as u32).collect();
+            Normals::Oct32(order.unapply(&codes))
+        }
+        NormalEncoding::Oct16 => {
+            let uv = undelta_planes::<2>(b);
+            let codes: Vec<u16> = uv.iter().map(|&[u, v]| (u as u16) << 8 | v as u16).collect();
+            Normals::Oct16(order.unapply(&codes))
+        }
+    }
+}
+
+/// Inverse of [`delta_planes`]. A tail shorter than one record per plane is
+/// ignored (lengths are checked before this runs).
+fn undelta_planes<const N: usize>(b: &[u8]) -> Vec<[u8; N]> {
+    let n = b.len() / N;
+    let mut out = vec![[0u8; N]; n];
+    for (k, plane) in b.chunks_exact(n.max(1)).take(N).enumerate() {
+        let mut prev = 0u8;
+        for (rec, &d) in out.iter_mut().zip(plane) {
+            prev = prev.wrapping_add(d);
+            if let Some(x) = rec.get_mut(k) {
+                *x = prev;
+            }
+        }
+    }
+    out
+}
+
+/// Inverse of [`zigzag_delta_u16`].
+fn unzigzag_delta_u16(z: &[u16]) -> Vec<u16> {
+    let mut prev = 0u16;
+    z.iter()
+        .map(|&z| {
+            let d = (z >> 1) ^ (z & 1).wrapping_neg();
+            prev = prev.wrapping_add(d);
+            prev
+        })
+        .collect()
+}
+
+/// Inverse of [`zigzag_delta_u32`].
+fn unzigzag_delta_u32(z: &[u32]) -> Vec<u32> {
+    let mut prev = 0u32;
+    z.iter()
+        .map(|&z| {
+            let d = (z >> 1) ^ (z & 1).wrapping_neg();
+            prev = prev.wrapping_add(d);
+            prev
+        })
+        .collect()
+}
+
+/// Plain `N`-byte records.
+fn records<const N: usize>(b: &[u8]) -> Vec<[u8; N]> {
+    b.chunks_exact(N)
+        .map(|c| {
+            let mut a = [0u8; N];
+            a.copy_from_slice(c);
+            a
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------
+// Shared pieces
+
+/// The order in which channel values are stored: boundary leaves first, then
+/// interior leaves, each in leaf-index order (a stable partition). In a shell
+/// it is the identity. Interior leaves carry no surface, so their values are
+/// runs of one default that compress to nothing once they no longer break up
+/// the coherent surface values.
+struct LeafOrder {
+    /// Per leaf index: whether the leaf is a boundary leaf. Empty when every
+    /// leaf is (identity order).
+    boundary: Vec<bool>,
+    n_boundary: usize,
+}
+
+impl LeafOrder {
+    /// The order for a tree with this root and these masks, which must name
+    /// exactly `n_leaves` leaves. O(nodes); allocates at most `n_leaves`.
+    ///
+    /// # Errors
+    /// `ErrorKind::Corrupt` if the masks name more or fewer leaves.
+    fn of(root: Root, masks: &[Masks], n_leaves: usize) -> Result<LeafOrder, Error> {
+        let mut boundary = Vec::new();
+        match root {
+            Root::Empty => {}
+            Root::Leaf(kind) => boundary.push(kind.is_boundary()),
+            Root::Node => {
+                boundary.reserve_exact(n_leaves);
+                for m in masks {
+                    if boundary.len() + m.leaf.count_ones() as usize > n_leaves {
+                        break;
+                    }
+                    for c in 0..8 {
+                        if m.leaf & (1 << c) != 0 {
+                            boundary.push(m.boundary & (1 << c) != 0);
+                        }
+                    }
+                }
+                let named: u64 = masks.iter().map(|m| m.leaf.count_ones() as u64).sum();
+                if named != n_leaves as u64 {
+                    return Err(Error::corrupt(
+                        "leaf count",
+                        format!("the header records {n_leaves} leaves but the masks name {named}"),
+                    ));
+                }
+            }
+        }
+        if boundary.len() != n_leaves {
+            return Err(Error::corrupt(
+                "leaf count",
+                format!(
+                    "the header records {n_leaves} leaves but the root holds {}",
+                    boundary.len()
+                ),
+            ));
+        }
+        let n_boundary = boundary.iter().filter(|&&b| b).count();
+        if n_boundary == n_leaves {
+            boundary = Vec::new();
+        }
+        Ok(LeafOrder { boundary, n_boundary })
+    }
+
+    /// Leaf-index order -> stored order.
+    fn apply<T: Copy>(&self, v: &[T]) -> Vec<T> {
+        if self.boundary.is_empty() {
+            return v.to_vec();
+        }
+        let mut out = Vec::with_capacity(v.len());
+        out.extend(v.iter().zip(&self.boundary).filter(|(_, b)| **b).map(|(x, _)| *x));
+        out.extend(v.iter().zip(&self.boundary).filter(|(_, b)| !**b).map(|(x, _)| *x));
+        out
+    }
+
+    /// Stored order -> leaf-index order. `v` has one value per leaf (lengths
+    /// are checked before this runs); a short `v` gives a short result,
+    /// never a panic.
+    fn unapply<T: Copy>(&self, v: &[T]) -> Vec<T> {
+        if self.boundary.is_empty() {
+            return v.to_vec();
+        }
+        let (front, back) = v.split_at(self.n_boundary.min(v.len()));
+        let (mut front, mut back) = (front.iter(), back.iter());
+        self.boundary
+            .iter()
+            .map_while(|&b| if b { front.next() } else { back.next() }.copied())
+            .collect()
+    }
+}
+
+/// `Vec<u8>` <-> `Vec<[u8; 1]>`, so one-byte channels share the plane code.
+trait OneByte {
+    fn map_into(self) -> Vec<[u8; 1]>;
+    fn map_from(self) -> Vec<u8>;
+}
+
+impl OneByte for Vec<u8> {
+    fn map_into(self) -> Vec<[u8; 1]> {
+        self.into_iter().map(|b| [b]).collect()
+    }
+    fn map_from(self) -> Vec<u8> {
+        self
+    }
+}
+
+impl OneByte for Vec<[u8; 1]> {
+    fn map_into(self) -> Vec<[u8; 1]> {
+        self
+    }
+    fn map_from(self) -> Vec<u8> {
+        self.into_iter().map(|[b]| b).collect()
+    }
+}
+
+/// A cursor over input bytes whose every read is bounds-checked.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn new(bytes: &'a [u8]) -> Reader<'a> {
+        Reader { bytes, pos: 0 }
+    }
+
+    fn remaining(&self) -> usize {
+        self.bytes.len() - self.pos
+    }
+
+    /// The next `n` bytes.
+    ///
+    /// # Errors
+    /// `ErrorKind::Truncated` naming `what` if fewer remain.
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], Error> {
+        let s = self
+            .bytes
+            .get(self.pos..)
+            .and_then(|rest| rest.get(..n))
+            .ok_or_else(|| truncated(what))?;
+        self.pos += n;
+        Ok(s)
+    }
+
+    fn u8(&mut self, what: &str) -> Result<u8, Error> {
+        Ok(self.take(1, what)?.first().copied().unwrap_or_default())
+    }
+
+    fn u16(&mut self, what: &str) -> Result<u16, Error> {
+        let s = self.take(2, what)?;
+        Ok(u16::from_le_bytes([s[0], s[1]]))
+    }
+
+    fn u32(&mut self, what: &str) -> Result<u32, Error> {
+        Ok(le_u32(self.take(4, what)?))
+    }
+
+    fn u64(&mut self, what: &str) -> Result<u64, Error> {
+        Ok(le_u64(self.take(8, what)?))
+    }
+
+    fn f64(&mut self, what: &str) -> Result<f64, Error> {
+        Ok(f64::from_bits(self.u64(what)?))
+    }
+}
+
+/// Little-endian `u32` from the first four bytes of `s` (zero-padded if
+/// shorter; callers pass exactly four).
+fn le_u32(s: &[u8]) -> u32 {
+    let mut a = [0u8; 4];
+    for (d, &b) in a.iter_mut().zip(s) {
+        *d = b;
+    }
+    u32::from_le_bytes(a)
+}
+
+/// Little-endian `u64` from the first eight bytes of `s` (zero-padded if
+/// shorter; callers pass exactly eight).
+fn le_u64(s: &[u8]) -> u64 {
+    let mut a = [0u8; 8];
+    for (d, &b) in a.iter_mut().zip(s) {
+        *d = b;
+    }
+    u64::from_le_bytes(a)
+}
+
+fn truncated(what: &str) -> Error {
+    Error::new(ErrorKind::Truncated { what: what.into() })
+}
+
+/// CRC-32 as in zlib, PNG and gzip (CRC-32/ISO-HDLC: reflected polynomial
+/// `0xEDB88320`, initial value and final XOR `0xFFFFFFFF`). Byte-at-a-time
+/// with a 1 KiB table built at compile time: a few hundred MB/s, against
+/// compressed sections of a few MB.
+#[derive(Clone, Copy)]
+struct Crc32(u32);
+
+const CRC_TABLE: [u32; 256] = {
+    let mut t = [0u32; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = i as u32;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            k += 1;
+        }
+        t[i] = c;
+        i += 1;
+    }
+    t
+};
+
+impl Crc32 {
+    fn new() -> Crc32 {
+        Crc32(!0)
+    }
+
+    fn update(mut self, bytes: &[u8]) -> Crc32 {
+        for &b in bytes {
+            self.0 = CRC_TABLE[((self.0 ^ b as u32) & 0xFF) as usize] ^ (self.0 >> 8);
+        }
+        self
+    }
+
+    fn finish(self) -> u32 {
+        !self.0
+    }
+}
+
+/// CRC-32 of `bytes` (see [`Crc32`]).
+pub fn crc32(bytes: &[u8]) -> u32 {
+    Crc32::new().update(bytes).finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crc32_check_value() {
+        // The standard check value of CRC-32/ISO-HDLC.
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(crc32(b""), 0);
+    }
+
+    #[test]
+    fn transforms_invert() {
+        let v: Vec<u16> = vec![0, 1, 0xFFFF, 7, 7, 0x8000, 3];
+        assert_eq!(unzigzag_delta_u16(&zigzag_delta_u16(&v)), v);
+        assert_eq!(zigzag_delta_u16(&[0, 1, 0, 0xFFFF, 2]), [0, 2, 1, 1, 6]);
+        let w: Vec<u32> = vec![0, 1, u32::MAX, 0x8000_0000, 0x3F80_0000, 0xBF80_0000];
+        assert_eq!(unzigzag_delta_u32(&zigzag_delta_u32(&w)), w);
+        let r: Vec<[u8; 3]> = vec![[1, 2, 3], [255, 0, 9], [4, 4, 4]];
+        assert_eq!(undelta_planes::<3>(&delta_planes(&r)), r);
+        assert!(undelta_planes::<3>(&[]).is_empty());
+    }
+
+    #[test]
+    fn leaf_order_partitions_and_inverts() {
+        let order = LeafOrder {
+            boundary: vec![true, false, true, false, false],
+            n_boundary: 2,
+        };
+        let v = [10, 11, 12, 13, 14];
+        let stored = order.apply(&v);
+        assert_eq!(stored, [10, 12, 11, 13, 14]);
+        assert_eq!(order.unapply(&stored), v);
+        assert_eq!(order.unapply(&stored[..3]).len(), 3);
+    }
+
+    #[test]
+    fn header_offsets_match_the_spec() {
+        let l = Layout {
+            form: Form::Shell,
+            depth: 3,
+            root: Root::Node,
+            normal: None,
+            colour: None,
+            diffuse: false,
+            palette_len: 0,
+            scale: 1.0,
+            offset: [0.0; 3],
+            n_nodes: 1,
+            n_leaves: 1,
+        };
+        let h = l.write(1, 1234);
+        assert_eq!(&h[..8], &MAGIC);
+        assert_eq!(le_u32(&h[OFF_VERSION..]), FORMAT_VERSION);
+        assert_eq!(le_u64(&h[OFF_FILE_LEN..]), 1234);
+        assert_eq!(le_u32(&h[OFF_HEADER_CRC..]), crc32(&h[..OFF_HEADER_CRC]));
+        let mut r = Reader::new(&h);
+        r.take(12, "").unwrap();
+        assert_eq!(Layout::read(&mut r).unwrap(), (l, 1, 1234));
+    }
+}
