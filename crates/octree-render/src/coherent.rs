@@ -64,7 +64,12 @@ impl CoherentSchedule {
         if colour_tolerance > 0 {
             name = format!("{name}+colour");
         }
-        CoherentSchedule { kind, spacing, tolerance: colour_tolerance, name }
+        CoherentSchedule {
+            kind,
+            spacing,
+            tolerance: colour_tolerance,
+            name,
+        }
     }
 
     /// The kind.
@@ -117,7 +122,11 @@ impl Schedule for CoherentSchedule {
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
         let n = tile.n_pixels();
-        let mut st = TileState { tile, traj: vec![Trajectory::default(); n], done: vec![false; n] };
+        let mut st = TileState {
+            tile,
+            traj: vec![Trajectory::default(); n],
+            done: vec![false; n],
+        };
         let (w, h, s) = (tile.width as usize, tile.height as usize, self.spacing as usize);
         let plan: Vec<Step> = match self.kind {
             Coherence::Linear => {
@@ -132,10 +141,20 @@ impl Schedule for CoherentSchedule {
                     })
                     .collect()
             }
-            Coherence::Area | Coherence::Exact => area_plan(w, h, s),
+            Coherence::Area => area_plan(w, h, s),
+            // Every block needs its four corners before its first pixel: all
+            // references first, then the rest in area order.
+            Coherence::Exact => {
+                let (refs, rest): (Vec<Step>, Vec<Step>) =
+                    area_plan(w, h, s).into_iter().partition(|p| p.from.is_none());
+                refs.into_iter().chain(rest).collect()
+            }
         };
         // Blocks of the exact schedule, computed when first needed.
-        let (nbx, nby) = (w.saturating_sub(1).div_ceil(s).max(1), h.saturating_sub(1).div_ceil(s).max(1));
+        let (nbx, nby) = (
+            w.saturating_sub(1).div_ceil(s).max(1),
+            h.saturating_sub(1).div_ceil(s).max(1),
+        );
         let mut blocks: Vec<Option<Block>> = vec![None; nbx * nby];
         for step in &plan {
             let (px, py) = st.pos(step.at);
@@ -174,7 +193,11 @@ impl CoherentSchedule {
             None => Trajectory::default(),
         };
         st.done[i] = true;
-        let res = PixelResult { ray, hit: st.traj[i].hit, stats };
+        let res = PixelResult {
+            ray,
+            hit: st.traj[i].hit,
+            stats,
+        };
         out.put(ctx, px, py, &res, Provenance::Traced);
     }
 
@@ -189,7 +212,16 @@ impl CoherentSchedule {
         let colour = [0, 1, 2].map(|k| ((ca[k] as u16 + cb[k] as u16).div_ceil(2)) as u8);
         let leaf = out.leaf(pa.0, pa.1);
         let depth = st.traj[a].hit.map_or(f32::INFINITY, |h| h.t as f32);
-        out.write(pat.0, pat.1, Pixel { colour, leaf, depth, how: Provenance::Interpolated });
+        out.write(
+            pat.0,
+            pat.1,
+            Pixel {
+                colour,
+                leaf,
+                depth,
+                how: Provenance::Interpolated,
+            },
+        );
         st.traj[at] = st.traj[a];
         st.done[at] = true;
         true
@@ -197,7 +229,16 @@ impl CoherentSchedule {
 
     /// The paper's intermediate pixel: restart at the fork node of `a`, `b`.
     #[allow(clippy::too_many_arguments)] // The tile's whole state for one pixel.
-    fn between(&self, ctx: &FrameContext<'_>, st: &mut TileState, out: &mut TileOut, px: u32, py: u32, a: usize, b: usize) {
+    fn between(
+        &self,
+        ctx: &FrameContext<'_>,
+        st: &mut TileState,
+        out: &mut TileOut,
+        px: u32,
+        py: u32,
+        a: usize,
+        b: usize,
+    ) {
         let ray = ctx.pixel_ray(px, py);
         let i = st.idx(px, py);
         let mut stats = Stats::default();
@@ -214,7 +255,14 @@ impl CoherentSchedule {
             Restart::Fork { .. } => Provenance::Restarted,
             Restart::Fallback { .. } => {
                 // The failed restart counts as a traversal from a fork node.
-                out.record(&PixelResult { ray, hit: None, stats: Stats::default() }, crate::schedule::TraceOrigin::Fork);
+                out.record(
+                    &PixelResult {
+                        ray,
+                        hit: None,
+                        stats: Stats::default(),
+                    },
+                    crate::schedule::TraceOrigin::Fork,
+                );
                 Provenance::FellBack
             }
         };
@@ -238,7 +286,11 @@ impl CoherentSchedule {
         if trajs.iter().any(|t| t.hit.is_none()) || corners.iter().any(|&(x, y)| !st.done[st.idx(x, y)]) {
             return none;
         }
-        let common = trajs.iter().map(|t| trajs[0].path.common_len(&t.path)).min().unwrap_or(0);
+        let common = trajs
+            .iter()
+            .map(|t| trajs[0].path.common_len(&t.path))
+            .min()
+            .unwrap_or(0);
         if common == 0 {
             return none;
         }
@@ -280,15 +332,30 @@ impl CoherentSchedule {
         let clear = clearance(ctx.tree(), &cone, Some(fork_cell), cap, &mut stats);
         // The cone traversal is work of the schedule: count its nodes.
         out.record(
-            &PixelResult { ray: ctx.pixel_ray(x0, y0), hit: None, stats },
+            &PixelResult {
+                ray: ctx.pixel_ray(x0, y0),
+                hit: None,
+                stats,
+            },
             crate::schedule::TraceOrigin::Fork,
         );
-        Block { fork: Some((path, depth)), clear }
+        Block {
+            fork: Some((path, depth)),
+            clear,
+        }
     }
 
     /// An exact-schedule pixel: restart at the block's fork node, accept the
     /// hit if it is nearer than the clearance, else trace from the root.
-    fn exact_pixel(&self, ctx: &FrameContext<'_>, st: &mut TileState, out: &mut TileOut, px: u32, py: u32, block: &Block) {
+    fn exact_pixel(
+        &self,
+        ctx: &FrameContext<'_>,
+        st: &mut TileState,
+        out: &mut TileOut,
+        px: u32,
+        py: u32,
+        block: &Block,
+    ) {
         let ray = ctx.pixel_ray(px, py);
         let i = st.idx(px, py);
         let mut stats = Stats::default();
@@ -307,16 +374,45 @@ impl CoherentSchedule {
                 && h.t * len < block.clear - octree_coherence::beam::MARGIN
             {
                 st.traj[i] = t;
-                out.put(ctx, px, py, &PixelResult { ray, hit: t.hit, stats }, Provenance::Restarted);
+                out.put(
+                    ctx,
+                    px,
+                    py,
+                    &PixelResult { ray, hit: t.hit, stats },
+                    Provenance::Restarted,
+                );
                 return;
             }
-            out.record(&PixelResult { ray, hit: None, stats }, crate::schedule::TraceOrigin::Fork);
+            out.record(
+                &PixelResult { ray, hit: None, stats },
+                crate::schedule::TraceOrigin::Fork,
+            );
             stats = Stats::default();
             st.traj[i] = Trajectory::trace(ctx.tree(), &r, &mut stats);
-            out.put(ctx, px, py, &PixelResult { ray, hit: st.traj[i].hit, stats }, Provenance::FellBack);
+            out.put(
+                ctx,
+                px,
+                py,
+                &PixelResult {
+                    ray,
+                    hit: st.traj[i].hit,
+                    stats,
+                },
+                Provenance::FellBack,
+            );
             return;
         }
         st.traj[i] = Trajectory::trace(ctx.tree(), &r, &mut stats);
-        out.put(ctx, px, py, &PixelResult { ray, hit: st.traj[i].hit, stats }, Provenance::Traced);
+        out.put(
+            ctx,
+            px,
+            py,
+            &PixelResult {
+                ray,
+                hit: st.traj[i].hit,
+                stats,
+            },
+            Provenance::Traced,
+        );
     }
 }

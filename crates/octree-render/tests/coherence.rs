@@ -1,0 +1,163 @@
+//! Coherence schedules against full tracing: the exact schedule equals full
+//! tracing leaf for leaf and bit for bit; the paper's schedules are measured
+//! (their mismatches are counted independently, from the two frames' hit
+//! leaves), including the thin pole of HARD-CASES 23; colour coherence with
+//! tolerance 0 is full tracing; frames do not depend on the thread count.
+
+use octree_core::{
+    Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, NormalEncoding, Sphere, Tree, Union, build,
+};
+use octree_render::{
+    Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render,
+};
+
+fn channels() -> ChannelSpec {
+    ChannelSpec {
+        normal: Some(NormalEncoding::Oct16),
+        colour: Some(ColourEncoding::Rgb8),
+        diffuse: false,
+    }
+}
+
+fn opts(depth: u8) -> BuildOptions {
+    BuildOptions {
+        depth,
+        form: Form::Shell,
+        channels: channels(),
+        threads: 2,
+        ..Default::default()
+    }
+}
+
+/// A wall with a thin pole in front of it (HARD-CASES 23), seen head-on.
+fn pole_scene() -> (Tree, Camera) {
+    let wall = BoxSolid {
+        aabb: Aabb::new([-10.0, -10.0, 0.0], [10.0, 10.0, 1.0]),
+        colour: [200, 200, 200],
+    };
+    // Pixel columns are about 0.22 apart at the pole's distance, and column
+    // 48 is a reference (tiles start at 0, references every 4): the pole
+    // covers columns 49 and 50 only, between references 48 and 52.
+    let pole = BoxSolid {
+        aabb: Aabb::new([0.25, -10.0, 4.0], [0.62, 10.0, 4.3]),
+        colour: [200, 40, 40],
+    };
+    let tree = build(
+        &Union::new(vec![Box::new(wall), Box::new(pole)]).expect("members"),
+        &opts(9),
+        &|_| {},
+    )
+    .expect("builds");
+    let cam = Camera::new([0.0, 0.0, 30.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 30.0, 96, 64).expect("camera");
+    (tree, cam)
+}
+
+/// A few spheres and a box on a floor.
+fn spheres_scene() -> (Tree, Camera) {
+    let mut members: Vec<Box<dyn octree_core::Solid + Send>> = Vec::new();
+    members.push(Box::new(BoxSolid {
+        aabb: Aabb::new([-4.0, -0.5, -4.0], [4.0, 0.0, 4.0]),
+        colour: [180, 180, 170],
+    }));
+    for (i, (x, z, r)) in [(-1.5, 0.0, 1.0), (1.2, 0.8, 0.7), (0.3, -1.6, 0.5), (2.4, -1.0, 0.3)]
+        .iter()
+        .enumerate()
+    {
+        members.push(Box::new(Sphere {
+            centre: [*x, *r, *z],
+            radius: *r,
+            colour: [60 + 40 * i as u8, 90, 200],
+        }));
+    }
+    members.push(Box::new(BoxSolid {
+        aabb: Aabb::new([-0.6, 0.0, 1.4], [0.4, 1.0, 2.4]),
+        colour: [220, 160, 60],
+    }));
+    let tree = build(&Union::new(members).expect("members"), &opts(9), &|_| {}).expect("builds");
+    let cam = Camera::new([3.0, 3.5, 7.0], [0.0, 0.3, 0.0], [0.0, 1.0, 0.0], 40.0, 101, 77).expect("camera");
+    (tree, cam)
+}
+
+fn frame(tree: &Tree, cam: &Camera, s: &dyn Schedule, threads: usize) -> RenderedFrame {
+    let o = RenderOptions {
+        threads,
+        want_depth: true,
+        want_ids: true,
+    };
+    render(tree, cam, &Shading::default(), s, &o).expect("renders")
+}
+
+/// Pixels whose hit leaf differs, counted straight from the id buffers.
+fn leaf_mismatches(a: &RenderedFrame, b: &RenderedFrame) -> usize {
+    let (ia, ib) = (a.ids.as_ref().expect("ids"), b.ids.as_ref().expect("ids"));
+    ia.iter().zip(ib).filter(|(x, y)| x != y).count()
+}
+
+#[test]
+fn exact_schedule_equals_full_tracing() {
+    for (tree, cam) in [pole_scene(), spheres_scene()] {
+        let full = frame(&tree, &cam, &FullSchedule, 2);
+        for spacing in [2, 4, 8] {
+            let exact = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Exact, spacing, 0), 2);
+            assert_eq!(leaf_mismatches(&full, &exact), 0, "exact-{spacing}: leaves differ");
+            assert_eq!(full.rgb, exact.rgb, "exact-{spacing}: image differs");
+            assert!(
+                exact.stats.fork_restarts > 0,
+                "exact-{spacing} restarted nothing: {:?}",
+                exact.stats
+            );
+        }
+    }
+}
+
+#[test]
+fn thin_pole_fools_the_papers_schedules_and_is_counted() {
+    let (tree, cam) = pole_scene();
+    let full = frame(&tree, &cam, &FullSchedule, 1);
+    // The pole is red, the wall grey.
+    let pole_pixels = full.rgb.chunks(3).filter(|p| p[0] as u16 > p[1] as u16 + 40).count();
+    assert!(pole_pixels > 0, "full tracing sees the pole");
+    for kind in [Coherence::Linear, Coherence::Area] {
+        let f = frame(&tree, &cam, &CoherentSchedule::new(kind, 4, 0), 1);
+        let n = leaf_mismatches(&full, &f);
+        // The comparison reports exactly the independent count.
+        let cmp = octree_render::compare(&full, &f).expect("same size");
+        assert_eq!(cmp.leaf_mismatches, Some(n as u64), "{kind:?}");
+        assert!(
+            n > 0,
+            "{kind:?}: the pole between references should be missed somewhere"
+        );
+    }
+}
+
+#[test]
+fn zero_colour_tolerance_is_no_colour_coherence() {
+    let (tree, cam) = spheres_scene();
+    for kind in [Coherence::Linear, Coherence::Area, Coherence::Exact] {
+        let a = frame(&tree, &cam, &CoherentSchedule::new(kind, 4, 0), 2);
+        assert_eq!(a.stats.interpolated, 0, "{kind:?}");
+    }
+    let exact = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Exact, 4, 0), 2);
+    let full = frame(&tree, &cam, &FullSchedule, 2);
+    assert_eq!(exact.rgb, full.rgb);
+    let coloured = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Area, 4, 8), 2);
+    assert!(coloured.stats.interpolated > 0, "tolerance 8 interpolates something");
+}
+
+#[test]
+fn coherent_frames_do_not_depend_on_threads_or_odd_sizes() {
+    let (tree, cam) = spheres_scene();
+    for kind in [Coherence::Linear, Coherence::Area, Coherence::Exact] {
+        let s = CoherentSchedule::new(kind, 4, 6);
+        let one = frame(&tree, &cam, &s, 1);
+        for t in [2, 4] {
+            let f = frame(&tree, &cam, &s, t);
+            assert_eq!(one.rgb, f.rgb, "{kind:?} with {t} threads");
+            assert_eq!(one.ids, f.ids);
+        }
+        assert!(
+            one.how.iter().all(|h| *h != octree_render::Provenance::NotWritten),
+            "{kind:?} wrote every pixel"
+        );
+    }
+}
