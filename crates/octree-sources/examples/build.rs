@@ -8,7 +8,18 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use octree_core::{BuildOptions, ChannelSpec, Form, Solid, build};
-use octree_sources::field::{IsoOptions, Isosurface};
+use octree_sources::field::{IsoOptions, Isosurface, Side};
+use octree_sources::levitus::{GridOptions, Quantity, SEA_OF_JAPAN, read_levitus};
+
+/// Ocean isovalues (all `Side::Above`): water warmer than 10 C (the
+/// Tsushima Warm Current's layer, thinning to the polar front); sound
+/// faster than 1470 m/s (the warm upper layer and, below about 1300 m, the
+/// deep layer where pressure wins: the sound channel lies between); salinity
+/// above 34.2 (Tsushima and Pacific water over the uniform 34.07 of the
+/// Japan Sea Proper Water).
+const OCEAN_T_ISO: f64 = 10.0;
+const OCEAN_V_ISO: f64 = 1470.0;
+const OCEAN_S_ISO: f64 = 34.2;
 
 /// T1 intensity (uint8) of the scalp: background is below 10, skin and
 /// tissue above 40.
@@ -47,6 +58,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ..IsoOptions::above(CT_BONE_ISO)
             };
             (Box::new(Isosurface::new(&g, &opts, "ct phantom")?), depth)
+        }
+        "ocean-t" | "ocean-v" | "ocean-s" => {
+            let ocean = read_levitus(fixture("levitus_sea_of_japan.nc"), &SEA_OF_JAPAN)?;
+            let (q, iso, colour) = match scene {
+                "ocean-t" => (Quantity::Temperature, OCEAN_T_ISO, [230, 110, 60]),
+                "ocean-v" => (Quantity::SoundSpeed, OCEAN_V_ISO, [90, 200, 120]),
+                _ => (Quantity::Salinity, OCEAN_S_ISO, [70, 120, 230]),
+            };
+            // Refine the 1-degree grid so that a refined cell is a few voxels.
+            let r = 1usize << depth.saturating_sub(6).min(3);
+            let opts = GridOptions {
+                refine: [r; 3],
+                ..GridOptions::default()
+            };
+            (Box::new(ocean.isosurface(q, iso, Side::Above, colour, &opts)?), depth)
         }
         other => return Err(format!("unknown scene {other}").into()),
     };

@@ -7,6 +7,8 @@
 //! - [`field`]: isosurfaces of a regular 3D grid of samples (trilinear
 //!   interpolation, a land/missing mask, a clip box), classified from a
 //!   min/max pyramid;
+//! - [`levitus`]: the Levitus (1982) ocean climatology from netCDF-3
+//!   (temperature, salinity, and sound speed by Mackenzie 1981);
 //! - [`nifti`]: NIfTI-1 (`.nii`, `.nii.gz`) and raw volumes; [`phantom`]: a
 //!   synthetic CT phantom in Hounsfield units;
 //! - [`pdb`]: molecules from PDB `ATOM`/`HETATM` records as unions of van der
@@ -27,6 +29,7 @@
 #![allow(clippy::needless_range_loop)]
 pub mod error;
 pub mod field;
+pub mod levitus;
 
 pub mod nifti;
 pub mod pdb;

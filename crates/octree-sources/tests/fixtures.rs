@@ -21,6 +21,7 @@ fn check(name: &str, solid: &dyn Solid, depth: u8, range: std::ops::RangeInclusi
     };
     let tree = build(solid, &opts, &|_| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
     let n = tree.kind_counts().boundary_voxel;
+    eprintln!("{name} at depth {depth}: {n} boundary voxels");
     assert!(
         range.contains(&n),
         "{name} at depth {depth}: {n} boundary voxels, expected {range:?}"
@@ -51,4 +52,26 @@ fn ct_phantom_bone() {
     let g = octree_sources::phantom::ct_phantom(64);
     let s = Isosurface::new(&g, &IsoOptions::above(300.0), "ct").unwrap();
     check("ct", &s, 6, 2_000..=60_000);
+}
+
+#[test]
+fn ocean_sea_of_japan() {
+    use octree_sources::field::Side;
+    use octree_sources::levitus::{GridOptions, Quantity, SEA_OF_JAPAN, read_levitus};
+    let o = read_levitus(fixture("levitus_sea_of_japan.nc"), &SEA_OF_JAPAN).unwrap();
+    assert_eq!((o.lon().len(), o.lat().len(), o.depth().len()), (17, 21, 20));
+    let (lo, hi) = o.range(Quantity::SoundSpeed);
+    assert!(lo > 1440.0 && hi < 1560.0, "sound speed {lo}..{hi}");
+    let opts = GridOptions {
+        refine: [2; 3],
+        ..GridOptions::default()
+    };
+    for (q, iso) in [
+        (Quantity::Temperature, 10.0),
+        (Quantity::SoundSpeed, 1470.0),
+        (Quantity::Salinity, 34.2),
+    ] {
+        let s = o.isosurface(q, iso, Side::Above, [0; 3], &opts).unwrap();
+        check(&format!("ocean {q:?}"), &s, 6, 1_000..=30_000);
+    }
 }
