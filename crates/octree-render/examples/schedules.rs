@@ -1,0 +1,89 @@
+//! Renders one scene with every schedule and prints time, rays, restarts,
+//! fallbacks, nodes per ray and the error against full tracing.
+//! Usage: `cargo run --release -p octree-render --example schedules [WIDTH HEIGHT DEPTH THREADS]`.
+
+use octree_core::{
+    Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, NormalEncoding, Sphere, Union, build,
+};
+use octree_render::{
+    Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, Schedule, Shading, compare, render,
+};
+
+fn main() {
+    let a: Vec<u32> = std::env::args().skip(1).filter_map(|s| s.parse().ok()).collect();
+    let (w, h, depth, threads) = (
+        *a.first().unwrap_or(&800),
+        *a.get(1).unwrap_or(&600),
+        *a.get(2).unwrap_or(&9),
+        *a.get(3).unwrap_or(&1),
+    );
+    let mut members: Vec<Box<dyn octree_core::Solid + Send>> = Vec::new();
+    members.push(Box::new(BoxSolid {
+        aabb: Aabb::new([-4.0, -0.5, -4.0], [4.0, 0.0, 4.0]),
+        colour: [180, 180, 170],
+    }));
+    for (i, (x, z, r)) in [(-1.5, 0.0, 1.0), (1.2, 0.8, 0.7), (0.3, -1.6, 0.5), (2.4, -1.0, 0.3)]
+        .iter()
+        .enumerate()
+    {
+        members.push(Box::new(Sphere {
+            centre: [*x, *r, *z],
+            radius: *r,
+            colour: [60 + 40 * i as u8, 90, 200],
+        }));
+    }
+    members.push(Box::new(BoxSolid {
+        aabb: Aabb::new([-0.6, 0.0, 1.4], [0.4, 1.0, 2.4]),
+        colour: [220, 160, 60],
+    }));
+    let ch = ChannelSpec {
+        normal: Some(NormalEncoding::Oct16),
+        colour: Some(ColourEncoding::Rgb8),
+        diffuse: false,
+    };
+    let opts = BuildOptions {
+        depth: depth as u8,
+        form: Form::Shell,
+        channels: ch,
+        threads: 2,
+        ..Default::default()
+    };
+    let tree = build(&Union::new(members).unwrap(), &opts, &|_| {}).unwrap();
+    let cam = Camera::new([3.0, 3.5, 7.0], [0.0, 0.3, 0.0], [0.0, 1.0, 0.0], 40.0, w, h).unwrap();
+    let ro = RenderOptions {
+        threads: threads as usize,
+        want_depth: true,
+        want_ids: true,
+    };
+    let sh = Shading::default();
+    let full = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();
+    let mut list: Vec<Box<dyn Schedule>> = vec![Box::new(FullSchedule)];
+    for k in [Coherence::Linear, Coherence::Area, Coherence::Exact] {
+        list.push(Box::new(CoherentSchedule::new(k, 4, 0)));
+    }
+    list.push(Box::new(CoherentSchedule::new(Coherence::Area, 4, 8)));
+    for s in [2, 8] {
+        list.push(Box::new(CoherentSchedule::new(Coherence::Area, s, 0)));
+        list.push(Box::new(CoherentSchedule::new(Coherence::Exact, s, 0)));
+    }
+    println!("{w}x{h} depth {depth}, {threads} thread(s)");
+    for s in &list {
+        let f = render(&tree, &cam, &sh, s.as_ref(), &ro).unwrap();
+        let c = compare(&full, &f).unwrap();
+        let st = &f.stats;
+        println!(
+            "{:14} {:7.3} s  x{:4.2}  rays {:7} restarts {:7} fallbacks {:6} interp {:6} nodes/ray {:5.1}  leaf-mismatch {:6} ({:.3}%) psnr {:?}",
+            st.schedule,
+            st.seconds,
+            full.stats.seconds / st.seconds,
+            st.rays,
+            st.fork_restarts,
+            st.fallbacks,
+            st.interpolated,
+            st.nodes_per_ray,
+            c.leaf_mismatches.unwrap_or(0),
+            100.0 * c.leaf_mismatches.unwrap_or(0) as f64 / c.pixels as f64,
+            c.psnr_db.map(|p| (p * 10.0).round() / 10.0)
+        );
+    }
+}
