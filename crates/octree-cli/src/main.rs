@@ -84,6 +84,12 @@ enum Command {
 enum ScheduleArg {
     /// Every pixel traced in full from the root.
     Full,
+    /// The paper's linear schedule: reference rays `--spacing` apart along each row, the others restarted at fork nodes.
+    Linear,
+    /// The paper's area schedule: base rows by the linear schedule, the rows between from their paths.
+    Area,
+    /// Area references, other pixels restarted only where provably exact (equals full tracing).
+    Exact,
 }
 
 /// Tree forms for `--form`.
@@ -111,9 +117,16 @@ struct RenderArgs {
     /// Worker threads for building and rendering; 0 = one per core. The image does not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// How pixels get their hits (coherence schedules come later).
+    /// How pixels get their hits: full tracing or a trajectory-coherence schedule.
     #[arg(long, value_enum, default_value_t = ScheduleArg::Full)]
     schedule: ScheduleArg,
+    /// Distance in pixels between reference rays of the coherence schedules (2..=16; the paper uses 4).
+    #[arg(long, default_value_t = 4)]
+    spacing: u32,
+    /// Colour coherence of the coherence schedules: a pixel between two neighbours whose colours differ by less
+    /// than T in every channel gets their mean, untraced; 0 turns it off.
+    #[arg(long, value_name = "T", default_value_t = 0)]
+    colour_tolerance: u8,
     /// Use the back-to-front direct renderer (leaves splatted over their projected footprint) instead of ray casting.
     #[arg(long)]
     direct: bool,

@@ -5,8 +5,8 @@
 use std::io::Write;
 
 use octree_render::{
-    Comparison, FrameStats, FullSchedule, RenderOptions, RenderProgress, RenderedFrame, Schedule, compare,
-    render_direct, render_with_progress, write_depth, write_ids, write_png,
+    Coherence, CoherentSchedule, Comparison, FrameStats, FullSchedule, RenderOptions, RenderProgress, RenderedFrame,
+    Schedule, compare, render_direct, render_with_progress, write_depth, write_ids, write_png,
 };
 use serde::Serialize;
 
@@ -53,8 +53,12 @@ fn ray_cast(
 pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     let threads = resolve_threads(a.threads);
     let loaded = input::load(a.scene.as_deref(), a.width, a.height, threads)?;
-    let schedule: &dyn Schedule = match a.schedule {
-        ScheduleArg::Full => &FullSchedule,
+    let coherent = |kind| CoherentSchedule::new(kind, a.spacing, a.colour_tolerance);
+    let schedule: Box<dyn Schedule> = match a.schedule {
+        ScheduleArg::Full => Box::new(FullSchedule),
+        ScheduleArg::Linear => Box::new(coherent(Coherence::Linear)),
+        ScheduleArg::Area => Box::new(coherent(Coherence::Area)),
+        ScheduleArg::Exact => Box::new(coherent(Coherence::Exact)),
     };
     let opts = RenderOptions {
         threads,
@@ -64,7 +68,7 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     let frame = if a.direct {
         render_direct(&loaded.tree, &loaded.camera, &loaded.shading, &opts)?
     } else {
-        ray_cast(&loaded, schedule, &opts, "rendering")?
+        ray_cast(&loaded, schedule.as_ref(), &opts, "rendering")?
     };
     let full = if a.verify {
         let o = RenderOptions {

@@ -168,6 +168,49 @@ fn direct_renderer_with_verify() {
 }
 
 #[test]
+fn coherence_schedules_render_and_verify() {
+    let d = temp_dir("schedules");
+    write(&d, "box.ron", BOX_SCENE);
+    for s in ["linear", "area", "exact"] {
+        let out = ok(
+            &d,
+            &[
+                "render",
+                "box.ron",
+                "-o",
+                "s.png",
+                "--schedule",
+                s,
+                "--verify",
+                "--json",
+            ],
+        );
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["frame"]["schedule"], s, "{out}");
+        assert!(v["frame"]["fork_restarts"].as_u64().unwrap() > 0, "{s}: {out}");
+        assert!(v["verify"]["differing_pct"].as_f64().unwrap() < 5.0, "{s}: {out}");
+        if s == "exact" {
+            assert_eq!(v["verify"]["leaf_mismatches"], 0, "{out}");
+        }
+    }
+    let out = ok(
+        &d,
+        &[
+            "render",
+            "box.ron",
+            "-o",
+            "s.png",
+            "--schedule",
+            "area",
+            "--colour-tolerance",
+            "8",
+            "--stats",
+        ],
+    );
+    assert!(out.contains("area+colour"), "{out}");
+}
+
+#[test]
 fn build_info_export_and_render_an_oct() {
     let d = temp_dir("oct");
     build_box(&d);
