@@ -19,6 +19,7 @@
 
 pub mod build;
 pub mod channel;
+pub mod csg;
 pub mod error;
 pub mod frame;
 pub mod node;
@@ -28,6 +29,7 @@ pub mod tree;
 
 pub use build::{BuildOptions, Class, Progress, Solid, Surface, build};
 pub use channel::{ChannelSpec, Channels, ColourEncoding, Colours, NormalEncoding, Normals};
+pub use csg::{Op, combine};
 pub use error::{Error, ErrorKind};
 pub use frame::{Aabb, CellBox, Frame, MAX_DEPTH, ROOT_EDGE, ROOT_LOG2, child_index};
 pub use node::{Child, Masks, Node, NodeKind};
