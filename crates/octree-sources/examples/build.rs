@@ -74,6 +74,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             };
             (Box::new(ocean.isosurface(q, iso, Side::Above, colour, &opts)?), depth)
         }
+        "city" => {
+            // Terrain at DEPTH, buildings at BUILDING_DEPTH (default DEPTH + 2).
+            let building = depth2.unwrap_or(depth + 2);
+            let city = octree_sources::city::read_city(fixture("city"), (depth, building))?;
+            (Box::new(city), depth.max(building))
+        }
         other => return Err(format!("unknown scene {other}").into()),
     };
     let t_load = t0.elapsed();

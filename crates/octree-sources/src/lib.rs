@@ -12,7 +12,9 @@
 //! - [`nifti`]: NIfTI-1 (`.nii`, `.nii.gz`) and raw volumes; [`phantom`]: a
 //!   synthetic CT phantom in Hounsfield units;
 //! - [`pdb`]: molecules from PDB `ATOM`/`HETATM` records as unions of van der
-//!   Waals spheres ([`spheres`]).
+//!   Waals spheres ([`spheres`]);
+//! - [`city`]: a 16-bit heightmap with a colour texture plus GeoJSON building
+//!   footprints extruded from it, each at its own depth.
 //!
 //! Every importer checks its input once, at load, and reports a typed
 //! [`Error`] that names the file and what is wrong; after that a solid's
@@ -27,6 +29,8 @@
 #![forbid(unsafe_code)]
 // Per-axis loops `for a in 0..3` index several arrays (min, max, centre) in step.
 #![allow(clippy::needless_range_loop)]
+
+pub mod city;
 pub mod error;
 pub mod field;
 pub mod levitus;

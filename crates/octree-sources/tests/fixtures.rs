@@ -75,3 +75,13 @@ fn ocean_sea_of_japan() {
         check(&format!("ocean {q:?}"), &s, 6, 1_000..=30_000);
     }
 }
+
+#[test]
+fn city_bubenec() {
+    let fp = octree_sources::city::read_buildings(fixture("city/buildings.geojson")).unwrap();
+    assert_eq!(fp.len(), 144);
+    let city = octree_sources::city::read_city(fixture("city"), (5, 6)).unwrap();
+    // Terrain at 32^2 columns (its top, about 1,000 cells, plus the slab's
+    // sides) and building walls and roofs at 64^3.
+    check("city", &city, 6, 1_500..=40_000);
+}
