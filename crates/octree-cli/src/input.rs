@@ -53,6 +53,7 @@ fn default_scene() -> Result<Scene, CliError> {
         .join("../..")
         .join(DEFAULT_SCENE_REL);
     if src.is_file() {
+        let src = src.canonicalize().unwrap_or(src);
         return Ok(Scene::load(&src)?);
     }
     Ok(Scene::parse(DEFAULT_SCENE, "(built-in default.ron)")?)

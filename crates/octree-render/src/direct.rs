@@ -173,7 +173,6 @@ impl Canvas<'_> {
         if self.hull.len() < 3 {
             return;
         }
-        self.drawn += 1;
         let (w, h) = (self.camera.width() as f64, self.camera.height() as f64);
         let ymin = self.hull.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
         let ymax = self.hull.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
@@ -182,6 +181,7 @@ impl Canvas<'_> {
         if row0 > row1 {
             return;
         }
+        self.drawn += 1;
         let centre = [0, 1, 2].map(|a| o[a] + edge * 0.5);
         let colour = self
             .shading

@@ -86,7 +86,8 @@ pub struct FrameStats {
     pub leaves_tested: u64,
     /// `nodes_visited / rays` (0 without rays).
     pub nodes_per_ray: f64,
-    /// Leaves drawn (the direct renderer only; 0 for ray casting).
+    /// Leaves drawn over at least one image row (the direct renderer only;
+    /// 0 for ray casting).
     pub leaves_drawn: u64,
     /// Wall-clock seconds for the frame.
     pub seconds: f64,
