@@ -67,15 +67,28 @@ fn main() {
         list.push(Box::new(CoherentSchedule::new(Coherence::Exact, s, 0)));
     }
     println!("{w}x{h} depth {depth}, {threads} thread(s)");
+    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let full_secs = (0..reps)
+        .map(|_| render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap().stats.seconds)
+        .fold(f64::INFINITY, f64::min);
+    println!("times: the fastest of {reps} runs each (REPS=n to change)");
+    let only = std::env::var("ONLY").ok();
     for s in &list {
-        let f = render(&tree, &cam, &sh, s.as_ref(), &ro).unwrap();
+        if only.as_deref().is_some_and(|o| o != s.name()) {
+            continue;
+        }
+        let mut f = render(&tree, &cam, &sh, s.as_ref(), &ro).unwrap();
+        for _ in 1..reps {
+            let g = render(&tree, &cam, &sh, s.as_ref(), &ro).unwrap();
+            f.stats.seconds = f.stats.seconds.min(g.stats.seconds);
+        }
         let c = compare(&full, &f).unwrap();
         let st = &f.stats;
         println!(
             "{:14} {:7.3} s  x{:4.2}  rays {:7} restarts {:7} fallbacks {:6} interp {:6} nodes/ray {:5.1}  leaf-mismatch {:6} ({:.3}%) psnr {:?}",
             st.schedule,
             st.seconds,
-            full.stats.seconds / st.seconds,
+            full_secs / st.seconds,
             st.rays,
             st.fork_restarts,
             st.fallbacks,

@@ -173,8 +173,8 @@ impl Schedule for CoherentSchedule {
                     if blocks[bi].is_none() {
                         blocks[bi] = Some(self.block(ctx, &st, bx, by, out));
                     }
-                    let block = blocks[bi].expect("just computed");
-                    self.exact_pixel(ctx, &mut st, out, px, py, &block);
+                    let block = blocks[bi].as_ref().expect("just computed");
+                    self.exact_pixel(ctx, &mut st, out, px, py, block);
                 }
                 _ => self.between(ctx, &mut st, out, px, py, a, b),
             }
@@ -248,9 +248,8 @@ impl CoherentSchedule {
             out.put(ctx, px, py, &PixelResult { ray, hit: None, stats }, Provenance::Traced);
             return;
         };
-        let (ta, tb) = (st.traj[a], st.traj[b]);
         let mut t = Trajectory::default();
-        let how = match trace_between(ctx.tree(), &r, &ta, &tb, &mut t, &mut stats) {
+        let how = match trace_between(ctx.tree(), &r, &st.traj[a], &st.traj[b], &mut t, &mut stats) {
             Restart::Root => Provenance::Traced,
             Restart::Fork { .. } => Provenance::Restarted,
             Restart::Fallback { .. } => {
@@ -281,21 +280,22 @@ impl CoherentSchedule {
         let x1 = (x0 + s).min(tile.x0 + tile.width - 1);
         let y1 = (y0 + s).min(tile.y0 + tile.height - 1);
         let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
-        let trajs = corners.map(|(x, y)| st.traj[st.idx(x, y)]);
         let none = Block { fork: None, clear: 0.0 };
-        if trajs.iter().any(|t| t.hit.is_none()) || corners.iter().any(|&(x, y)| !st.done[st.idx(x, y)]) {
+        if corners.iter().any(|&(x, y)| !st.done[st.idx(x, y)]) {
             return none;
         }
-        let common = trajs
-            .iter()
-            .map(|t| trajs[0].path.common_len(&t.path))
-            .min()
-            .unwrap_or(0);
+        // The fork of the corners that hit. Corners that miss change nothing
+        // in the argument (it rests on the cone and the fork box only), so a
+        // block on a silhouette still restarts.
+        let trajs = corners.map(|(x, y)| &st.traj[st.idx(x, y)]);
+        let mut hitting = trajs.iter().filter(|t| t.hit.is_some());
+        let Some(first) = hitting.next() else { return none };
+        let common = hitting.fold(first.path.len as usize, |n, t| n.min(first.path.common_len(&t.path)));
         if common == 0 {
             return none;
         }
         let depth = common - 1;
-        let path = trajs[0].path;
+        let path = first.path;
         let fork_cell: CellBox = path.cells[depth];
         // The cone over the block's pixel centres, in the integer frame.
         let cam = ctx.camera();
@@ -360,20 +360,21 @@ impl CoherentSchedule {
         let i = st.idx(px, py);
         let mut stats = Stats::default();
         st.done[i] = true;
+        // Trace straight into the store: no trajectory is copied.
+        let t = &mut st.traj[i];
         let Some(r) = ray.index else {
-            st.traj[i] = Trajectory::default();
+            *t = Trajectory::default();
             out.put(ctx, px, py, &PixelResult { ray, hit: None, stats }, Provenance::Traced);
             return;
         };
+        let mut how = Provenance::Traced;
         if let Some((path, depth)) = &block.fork {
-            let mut t = Trajectory::default();
             t.hit = trace_from(ctx.tree(), &r, path, *depth, &mut t.path, &mut stats);
             let d = r.dir();
             let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             if let Some(h) = t.hit
                 && h.t * len < block.clear - octree_coherence::beam::MARGIN
             {
-                st.traj[i] = t;
                 out.put(
                     ctx,
                     px,
@@ -388,31 +389,9 @@ impl CoherentSchedule {
                 crate::schedule::TraceOrigin::Fork,
             );
             stats = Stats::default();
-            st.traj[i] = Trajectory::trace(ctx.tree(), &r, &mut stats);
-            out.put(
-                ctx,
-                px,
-                py,
-                &PixelResult {
-                    ray,
-                    hit: st.traj[i].hit,
-                    stats,
-                },
-                Provenance::FellBack,
-            );
-            return;
+            how = Provenance::FellBack;
         }
-        st.traj[i] = Trajectory::trace(ctx.tree(), &r, &mut stats);
-        out.put(
-            ctx,
-            px,
-            py,
-            &PixelResult {
-                ray,
-                hit: st.traj[i].hit,
-                stats,
-            },
-            Provenance::Traced,
-        );
+        t.hit = octree_trace::trace_path(ctx.tree(), &r, &mut t.path, &mut stats);
+        out.put(ctx, px, py, &PixelResult { ray, hit: t.hit, stats }, how);
     }
 }
