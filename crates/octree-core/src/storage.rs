@@ -348,11 +348,9 @@ impl Layout {
                 // A full tree of nodes above the depth limit holds
                 // (8^depth - 1) / 7 nodes; each node adds at most seven
                 // children to the one slot it fills.
-                let full = if self.depth >= 12 {
-                    u64::MAX
-                } else {
-                    (8u64.pow(self.depth as u32) - 1) / 7
-                };
+                // `depth <= MAX_DEPTH = 14` (checked when read), so 8^depth
+                // fits easily.
+                let full = (8u64.pow(self.depth.min(MAX_DEPTH) as u32) - 1) / 7;
                 let max_nodes = full.min(MAX_NODES);
                 if n_nodes == 0 || n_nodes > max_nodes {
                     return Err(Error::corrupt(
@@ -675,7 +673,7 @@ fn decode(bytes: &[u8]) -> Result<Tree, Error> {
     debug_assert_eq!(r.pos, HEADER_LEN);
     let len = bytes.len() as u64;
     if file_len > len {
-        return Err(truncated(&format!("the file ({len} of {file_len} bytes present)")));
+        return Err(truncated(&format!("the sections ({len} of {file_len} bytes present)")));
     }
     if file_len < len {
         return Err(Error::corrupt(
