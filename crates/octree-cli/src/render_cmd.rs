@@ -62,7 +62,7 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     };
     let opts = RenderOptions {
         threads,
-        want_depth: a.depth_out.is_some(),
+        want_depth: a.depth_out.is_some() || a.verify,
         want_ids: a.id_out.is_some() || a.verify,
     };
     let frame = if a.direct {
@@ -72,7 +72,7 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     };
     let full = if a.verify {
         let o = RenderOptions {
-            want_depth: false,
+            want_depth: true,
             want_ids: true,
             ..opts
         };
@@ -81,7 +81,11 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         None
     };
     let verify = match &full {
-        Some(f) => Some(compare(&frame, f)?),
+        Some(f) => {
+            // Depth errors in voxels of the tree's depth limit, world units.
+            let voxel = (1u32 << (14 - loaded.tree.depth() as u32)) as f64 / loaded.tree.frame().scale();
+            Some(compare(&frame, f)?.with_depth_error(&frame, f, voxel))
+        }
         None => None,
     };
 
@@ -129,13 +133,17 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     if let (Some(v), Some(f)) = (&verify, &full) {
         writeln!(
             out,
-            "verify: {} of {} pixels differ ({:.4}%), hit leaf differs in {}, PSNR {}, max channel difference {}; full tracing took {:.3} s",
+            "verify: {} of {} pixels differ ({:.4}%), hit leaf differs in {} ({:.4}%), hit/miss differs in {}, PSNR {}, max channel difference {}, depth error max {} p99 {} voxels; full tracing took {:.3} s",
             v.differing,
             v.pixels,
             v.differing_pct,
             v.leaf_mismatches.unwrap_or(0),
+            v.leaf_mismatch_pct.unwrap_or(0.0),
+            v.hit_miss_mismatches.unwrap_or(0),
             v.psnr_db.map_or("inf dB".to_string(), |p| format!("{p:.2} dB")),
             v.max_channel_diff,
+            v.depth_error_max_voxels.map_or("-".to_string(), |e| format!("{e:.2}")),
+            v.depth_error_p99_voxels.map_or("-".to_string(), |e| format!("{e:.2}")),
             f.stats.seconds
         )
         .map_err(stdout_error)?;

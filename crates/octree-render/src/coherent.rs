@@ -251,8 +251,12 @@ impl CoherentSchedule {
         let mut t = Trajectory::default();
         let how = match trace_between(ctx.tree(), &r, &st.traj[a], &st.traj[b], &mut t, &mut stats) {
             Restart::Root => Provenance::Traced,
-            Restart::Fork { .. } => Provenance::Restarted,
-            Restart::Fallback { .. } => {
+            Restart::Fork { depth } => {
+                out.record_fork_depth(depth as usize);
+                Provenance::Restarted
+            }
+            Restart::Fallback { depth } => {
+                out.record_fork_depth(depth as usize);
                 // The failed restart counts as a traversal from a fork node.
                 out.record(
                     &PixelResult {
@@ -369,6 +373,7 @@ impl CoherentSchedule {
         };
         let mut how = Provenance::Traced;
         if let Some((path, depth)) = &block.fork {
+            out.record_fork_depth(*depth);
             t.hit = trace_from(ctx.tree(), &r, path, *depth, &mut t.path, &mut stats);
             let d = r.dir();
             let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();

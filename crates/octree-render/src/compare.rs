@@ -26,6 +26,37 @@ pub struct Comparison {
     pub max_channel_diff: u8,
     /// Pixels whose hit leaf differs, when both frames have ids.
     pub leaf_mismatches: Option<u64>,
+    /// `leaf_mismatches` as a percentage of `pixels`.
+    pub leaf_mismatch_pct: Option<f64>,
+    /// Pixels where one frame hits and the other misses, when both have ids.
+    pub hit_miss_mismatches: Option<u64>,
+    /// Largest difference of the hit distance where both frames hit, in
+    /// voxels of the tree's depth (see [`Comparison::with_depth_error`]).
+    pub depth_error_max_voxels: Option<f64>,
+    /// 99th percentile of the same.
+    pub depth_error_p99_voxels: Option<f64>,
+}
+
+impl Comparison {
+    /// Add the depth error of `a` against `b` (both need depth buffers),
+    /// with `voxel` the edge of one voxel in world units.
+    pub fn with_depth_error(mut self, a: &RenderedFrame, b: &RenderedFrame, voxel: f64) -> Comparison {
+        if let (Some(da), Some(db)) = (&a.depth, &b.depth) {
+            let mut errs: Vec<f64> = da
+                .iter()
+                .zip(db)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(x, y)| (*x as f64 - *y as f64).abs() / voxel)
+                .collect();
+            errs.sort_unstable_by(f64::total_cmp);
+            if let Some(&max) = errs.last() {
+                self.depth_error_max_voxels = Some(max);
+                let k = ((errs.len() as f64 * 0.99).ceil() as usize).clamp(1, errs.len()) - 1;
+                self.depth_error_p99_voxels = Some(errs[k]);
+            }
+        }
+        self
+    }
 }
 
 /// Compare `a` against `b`.
@@ -66,6 +97,22 @@ pub fn compare_rgb(a: &[u8], b: &[u8], ids_a: Option<&[u32]>, ids_b: Option<&[u3
         (Some(x), Some(y)) => Some(x.iter().zip(y).filter(|(p, q)| p != q).count() as u64),
         _ => None,
     };
+    let hit_miss_mismatches = match (ids_a, ids_b) {
+        (Some(x), Some(y)) => Some(
+            x.iter()
+                .zip(y)
+                .filter(|(p, q)| (**p == crate::MISS) != (**q == crate::MISS))
+                .count() as u64,
+        ),
+        _ => None,
+    };
+    let leaf_mismatch_pct = leaf_mismatches.map(|n| {
+        if pixels == 0 {
+            0.0
+        } else {
+            100.0 * n as f64 / pixels as f64
+        }
+    });
     Comparison {
         pixels,
         differing,
@@ -77,6 +124,10 @@ pub fn compare_rgb(a: &[u8], b: &[u8], ids_a: Option<&[u32]>, ids_b: Option<&[u3
         psnr_db,
         max_channel_diff: max,
         leaf_mismatches,
+        leaf_mismatch_pct,
+        hit_miss_mismatches,
+        depth_error_max_voxels: None,
+        depth_error_p99_voxels: None,
     }
 }
 

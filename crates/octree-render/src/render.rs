@@ -74,6 +74,8 @@ pub struct FrameStats {
     pub fork_restarts: u64,
     /// Restarts that found nothing and were traced again from the root.
     pub fallbacks: u64,
+    /// Mean depth of the fork nodes restarted at (0 without restarts).
+    pub mean_fork_depth: f64,
     /// Pixels filled by interpolation, not traced.
     pub interpolated: u64,
     /// Pixels whose ray meets the scene box (the paper's effective rays).
@@ -112,6 +114,11 @@ impl FrameStats {
             root_traces: t.root_traces,
             fork_restarts: t.fork_restarts,
             fallbacks: t.fallbacks,
+            mean_fork_depth: if t.fork_restarts == 0 {
+                0.0
+            } else {
+                t.fork_depth_sum as f64 / t.fork_restarts as f64
+            },
             interpolated: t.interpolated,
             hits: t.hits,
             nodes_visited: t.nodes_visited,

@@ -161,6 +161,8 @@ pub struct TileStats {
     pub nodes_visited: u64,
     /// Leaves tested, over all traversals.
     pub leaves_tested: u64,
+    /// Sum of the fork depths of the restarts (for the mean).
+    pub fork_depth_sum: u64,
 }
 
 impl TileStats {
@@ -173,6 +175,7 @@ impl TileStats {
         self.hits += o.hits;
         self.nodes_visited += o.nodes_visited;
         self.leaves_tested += o.leaves_tested;
+        self.fork_depth_sum += o.fork_depth_sum;
     }
 }
 
@@ -233,6 +236,12 @@ impl TileOut {
         }
         self.stats.nodes_visited += res.stats.nodes_visited;
         self.stats.leaves_tested += res.stats.leaves_tested;
+    }
+
+    /// Count the depth of the fork node a restart started at.
+    #[inline]
+    pub fn record_fork_depth(&mut self, depth: usize) {
+        self.stats.fork_depth_sum += depth as u64;
     }
 
     /// Set image pixel `(px, py)` (in image coordinates, inside the tile).
