@@ -85,12 +85,13 @@ fn main() {
         let c = compare(&full, &f).unwrap();
         let st = &f.stats;
         println!(
-            "{:14} {:7.3} s  x{:4.2}  rays {:7} restarts {:7} fallbacks {:6} interp {:6} nodes/ray {:5.1}  leaf-mismatch {:6} ({:.3}%) psnr {:?}",
+            "{:14} {:7.3} s  x{:4.2}  rays {:7} restarts {:7} (depth {:.2}) fallbacks {:6} interp {:6} nodes/ray {:5.1}  leaf-mismatch {:6} ({:.3}%) psnr {:?}",
             st.schedule,
             st.seconds,
             full_secs / st.seconds,
             st.rays,
             st.fork_restarts,
+            st.mean_fork_depth,
             st.fallbacks,
             st.interpolated,
             st.nodes_per_ray,
