@@ -33,6 +33,32 @@ struct BvhNode {
     count: u32,
 }
 
+/// Pending nodes of a depth-first walk, without allocation. Median splits
+/// keep the hierarchy at most `log2(n / LEAF_SIZE) + 2` levels deep, and the
+/// walk holds at most one pending node per level plus one.
+struct NodeStack {
+    items: [u32; 64],
+    len: usize,
+}
+
+impl NodeStack {
+    /// A stack holding the root.
+    fn root() -> NodeStack {
+        NodeStack { items: [0; 64], len: 1 }
+    }
+
+    fn push(&mut self, n: u32) {
+        debug_assert!(self.len < self.items.len(), "hierarchy deeper than 63 levels");
+        self.items[self.len] = n;
+        self.len += 1;
+    }
+
+    fn pop(&mut self) -> Option<usize> {
+        self.len = self.len.checked_sub(1)?;
+        Some(self.items[self.len] as usize)
+    }
+}
+
 /// Most balls in one leaf of the hierarchy.
 const LEAF_SIZE: usize = 4;
 
@@ -140,7 +166,7 @@ impl SphereSet {
     /// (`|p - c| - r` smallest), with that signed distance.
     fn nearest(&self, p: [f64; 3]) -> (usize, f64) {
         let mut best = (self.order[0] as usize, f64::INFINITY);
-        let mut stack = vec![0usize];
+        let mut stack = NodeStack::root();
         while let Some(n) = stack.pop() {
             let node = self.nodes[n];
             let d = box_dist(&node.aabb, p);
@@ -159,8 +185,8 @@ impl SphereSet {
                     }
                 }
             } else {
-                stack.push(node.first as usize);
-                stack.push(node.first as usize + 1);
+                stack.push(node.first);
+                stack.push(node.first + 1);
             }
         }
         best
@@ -210,15 +236,15 @@ impl Solid for SphereSet {
         // A box whose diagonal exceeds every diameter cannot be inside a ball.
         let can_be_inside = diag2 < 4.0 * self.max_radius * self.max_radius;
         let mut hit = false;
-        let mut stack = vec![0usize];
+        let mut stack = NodeStack::root();
         while let Some(n) = stack.pop() {
             let node = self.nodes[n];
             if !boxes_overlap(&node.aabb, b) {
                 continue;
             }
             if node.count == 0 {
-                stack.push(node.first as usize);
-                stack.push(node.first as usize + 1);
+                stack.push(node.first);
+                stack.push(node.first + 1);
                 continue;
             }
             for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
