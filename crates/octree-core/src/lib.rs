@@ -8,8 +8,9 @@
 //!
 //! Conventions (DESIGN.md section 2): the root is `[0, 2^14)^3`; a cell at
 //! depth `d` has edge `2^(14 - d)` and is half-open on every axis; child
-//! index = `x<<2 | y<<1 | z`. "Depth" counts down from the root (0 = root);
-//! the crate never uses the word "level" for anything else.
+//! index = `x<<2 | y<<1 | z`. "Depth" counts down from the root (0 = root,
+//! 14 = unit voxels). Where the builder and the tree speak of "levels" they
+//! mean depths (a level is the set of nodes at one depth), never heights.
 //!
 //! What this crate must never do: trace rays, shade, spawn a thread pool or
 //! know about pixels; depend on any other Octant crate; panic on bad bytes
