@@ -61,7 +61,7 @@ use std::cmp::Ordering;
 use octree_core::{CellBox, Child, NodeKind, ROOT_EDGE, Tree};
 use octree_tables::{category, child_order, projection_candidates};
 
-use crate::ray::{IndexRay, ROOT_TICKS, other_axes};
+use crate::ray::{FRAC_BITS, IndexRay, ROOT_TICKS, other_axes};
 use crate::{Hit, Path, Stats};
 
 /// Edge of every box in its local frame, ticks.
@@ -553,7 +553,7 @@ fn walk(
     None
 }
 
-/// A hit on `cell`, with the entry parameter from the cell's slabs.
+/// A hit on `cell`, with the entry parameter.
 fn make_hit(ray: &IndexRay, leaf: u32, kind: NodeKind, cell: CellBox) -> Hit {
     Hit {
         leaf,
@@ -563,25 +563,43 @@ fn make_hit(ray: &IndexRay, leaf: u32, kind: NodeKind, cell: CellBox) -> Hit {
     }
 }
 
-/// Ray parameter where `ray` enters `cell` (float slab test on the ray's
-/// float form; the leaf itself is exact, only this conversion rounds).
+/// Ray parameter where `ray` enters `cell`: the main coordinate where the
+/// fixed-point line (the one the traversal is exact for) enters the cell,
+/// clamped to the ray's start, turned into `t` (`IndexRay::t_at_main`).
+/// Only this conversion rounds.
 pub(crate) fn entry_t(ray: &IndexRay, cell: CellBox) -> f64 {
-    let o = ray.origin();
-    let d = ray.dir();
+    let m = ray.main();
+    let (lower, upper) = ray.planes();
+    let positive = ray.positive();
     let lo = cell.origin();
-    let e = cell.edge() as f64;
-    let mut t = f64::NEG_INFINITY;
-    for a in 0..3 {
-        if d[a] != 0.0 {
-            let plane = if d[a] > 0.0 { lo[a] as f64 } else { lo[a] as f64 + e };
-            t = t.max((plane - o[a]) / d[a]);
+    let edge = (cell.edge() as i64) << FRAC_BITS;
+    let tick = |axis: usize| (lo[axis] as i64) << FRAC_BITS;
+    // Travelling towards +main the entry is the latest of the slabs'
+    // entries, towards -main the earliest of their far ends.
+    let mut at = if positive { tick(m) } else { tick(m) + edge } as f64;
+    for (k, axis) in other_axes(m).into_iter().enumerate() {
+        let d = upper[k] - lower[k];
+        if d == 0 {
+            continue;
         }
+        // The plane the line meets first along the direction of travel.
+        let plane = if (d > 0) == positive {
+            tick(axis)
+        } else {
+            tick(axis) + edge
+        };
+        let mk = (plane - lower[k]) as f64 * ROOT_TICKS as f64 / d as f64;
+        at = if positive { at.max(mk) } else { at.min(mk) };
     }
     match ray.start() {
         // The start is where the ray begins: t = 0 for a ray made from an
         // origin, later for a ray clipped by coherence.
-        Some(s) => t.max(ray.t_at_main(s as f64)).max(0.0),
-        None => t,
+        Some(s) => {
+            let s = s as f64;
+            let at = if positive { at.max(s) } else { at.min(s) };
+            ray.t_at_main(at).max(0.0)
+        }
+        None => ray.t_at_main(at),
     }
 }
 
@@ -744,5 +762,31 @@ mod tests {
             }
         }
         assert!(n > 10000, "only {n} rays met the cube");
+    }
+
+    /// `Hit::t` follows the fixed-point line the traversal is exact for,
+    /// not the float origin and direction it was rounded from: on a ray
+    /// whose `y` barely changes, half a tick of rounding moves the `y` slab's
+    /// entry by 0.03 units along the ray (a case the property tests found).
+    #[cfg(feature = "reference")]
+    #[test]
+    fn entry_t_follows_the_fixed_point_line() {
+        use octree_core::Form;
+        let cell = CellBox::from_cell([9306, 7679, 4850], 14).unwrap();
+        let tree = crate::testing::tree_from_leaves(14, Form::Shell, &[(cell, NodeKind::BoundaryVoxel)]);
+        let ray = IndexRay::from_float(
+            [9306.875, 7682.811086657149, 7486.799551969949],
+            [0.0, -11.98510436288052, -11240.430215792068],
+        )
+        .unwrap();
+        let want = crate::reference::trace(&tree, &ray).expect("the reference hits the voxel");
+        let got = trace(&tree, &ray, &mut Stats::default()).expect("the traversal hits the voxel");
+        assert_eq!(got.cell, want.cell);
+        assert!(
+            crate::testing::t_close(&ray, got.t, want.t),
+            "t {} want {}",
+            got.t,
+            want.t
+        );
     }
 }
