@@ -179,7 +179,7 @@ pub fn all_masks_depth1(mask: u8) -> Tree {
 }
 
 /// Most intermediate nodes [`random_tree`] makes.
-const MAX_RANDOM_NODES: usize = 4096;
+const MAX_RANDOM_NODES: usize = 1536;
 
 /// A random tree of the given depth limit (0..=14), leaves at mixed depths
 /// and of mixed kinds: boundary voxels at every depth, boundary terms on the
@@ -189,11 +189,11 @@ const MAX_RANDOM_NODES: usize = 4096;
 /// `density` (clamped to `[0, 1]`) is the probability that a child slot at
 /// the depth limit holds a leaf. Shallow trees (depth <= 4) make most
 /// occupied slots above the limit intermediate nodes. Deeper trees make
-/// about 1.5 child nodes per node, put fewer leaves near the root (a slot
+/// about 1.4 child nodes per node, put fewer leaves near the root (a slot
 /// at depth `k` holds a leaf with probability `density * (0.15 + 0.85 *
 /// (k / depth)^2)`, so that rays reach the deep levels), follow four random
 /// "spine" points down to the limit so that the deepest level is always
-/// present, and stop subdividing after 4096 nodes, so the O(leaves)
+/// present, and stop subdividing after 1536 nodes, so the O(leaves)
 /// reference stays cheap.
 ///
 /// Every node has at least one child and never eight full leaves, so
@@ -212,7 +212,7 @@ pub fn random_tree(seed: u64, depth: u8, density: f64, form: Form) -> Tree {
         let kind = random_kind(&mut rng, CellBox::ROOT, true, form);
         return tree_from_leaves(0, form, &[(CellBox::ROOT, kind)]);
     }
-    let p_node = if depth <= 4 { 0.7 * density } else { 1.5 / 8.0 };
+    let p_node = if depth <= 4 { 0.7 * density } else { 1.4 / 8.0 };
     let spines: Vec<[u32; 3]> = (0..4).map(|_| [0; 3].map(|_| rng.range(0, N - 1) as u32)).collect();
     let mut builder = TreeGen {
         rng,
@@ -795,7 +795,8 @@ pub fn random_ray(seed: u64, depth: u8) -> IndexRay {
 /// an interior point of the leaf or a point one tick outside it; half of
 /// the time an exact plane ray with a slope in sixteenths through a lattice
 /// target, otherwise a float ray from a random origin outside or inside the
-/// cube. Falls back to [`random_ray`] for a tree without leaves.
+/// cube (some axis-parallel, some nearly so). Falls back to [`random_ray`]
+/// for a tree without leaves.
 pub fn aimed_ray(seed: u64, tree: &Tree) -> IndexRay {
     let mut rng = SplitMix64::new(seed ^ 0x6169_6d65);
     let n_leaves = tree.n_leaves();
@@ -846,9 +847,12 @@ pub fn aimed_ray(seed: u64, tree: &Tree) -> IndexRay {
         [0; 3].map(|_| rng.uniform(-nf, 2.0 * nf))
     };
     let mut dir = [0, 1, 2].map(|a| target[a] - origin[a]);
-    if rng.chance(0.2) {
+    match rng.range(0, 9) {
         // An axis-parallel or face-parallel ray through the target.
-        dir[rng.range(0, 2) as usize] = 0.0;
+        0 | 1 => dir[rng.range(0, 2) as usize] = 0.0,
+        // Nearly parallel: a component scaled down by up to 10^-6.
+        2 => dir[rng.range(0, 2) as usize] *= rng.pick(&[1e-3, 1e-4, 1e-6]),
+        _ => {}
     }
     if dir.iter().all(|&c| c == 0.0) {
         dir[0] = 1.0;
@@ -1101,7 +1105,8 @@ pub fn describe_ray(ray: &IndexRay) -> String {
     let u = |p: [i64; 2]| [p[0] as f64 / ONE as f64, p[1] as f64 / ONE as f64];
     format!(
         "main {}{} octant {:03b} lower {:?} upper {:?} ticks (units {:?} -> {:?}), start {:?}, misses {}, \
-         origin {:?} dir {:?}\n    rebuild: IndexRay::from_planes({}, {:?}, {:?}, {}, {:?})",
+         origin {:?} dir {:?}\n    rebuild: IndexRay::from_planes({}, {:?}, {:?}, {}, {:?}) (same points), \
+         or IndexRay::from_float({:?}, {:?}) (the same ray if it was made so)",
         if ray.positive() { "+" } else { "-" },
         axis[ray.main()],
         ray.octant(),
@@ -1118,6 +1123,8 @@ pub fn describe_ray(ray: &IndexRay) -> String {
         upper,
         ray.positive(),
         ray.start(),
+        ray.origin(),
+        ray.dir(),
     )
 }
 

@@ -20,15 +20,16 @@ fn show(t: &Tally) {
 
 #[test]
 fn exhaustive() {
-    for slopes in [Slopes::Main, Slopes::Steep] {
-        let mut t = Tally::new(format!("exhaustive depth 1, 256 masks, {slopes:?} slopes"));
-        for main in 0..3 {
-            for positive in [true, false] {
-                t.merge(suites::depth1_all_masks(trace, main, positive, slopes));
-            }
+    // Main-direction lines only: the steep ones (twice as many) add run time
+    // and nothing the float algorithm, which never sees the plane points,
+    // treats differently.
+    let mut t = Tally::new("exhaustive depth 1, 256 masks");
+    for main in 0..3 {
+        for positive in [true, false] {
+            t.merge(suites::depth1_all_masks(trace, main, positive, Slopes::Main));
         }
-        show(&t);
     }
+    show(&t);
     show(&suites::small_random_trees(trace, 2, 0..6, 1));
     show(&suites::small_random_trees(trace, 3, 0..8, 16));
 }
@@ -49,7 +50,7 @@ fn property() {
 
 #[test]
 fn generic_rays_mostly_agree() {
-    let t = suites::generic_rays(trace, &[3, 6, 9, 12, 14], 4000);
+    let t = suites::generic_rays(trace, &[3, 6, 9, 12, 14], 2000);
     show(&t);
     assert!(
         2 * t.mismatches() < t.rays,

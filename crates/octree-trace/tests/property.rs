@@ -105,3 +105,24 @@ fn negative_zero_directions_equal_positive_zero() {
     }
     assert!(n > 100, "{n} rays with zero components");
 }
+
+/// The contract's `t` is that of the fixed-point ray: `t_at_main` of the
+/// exact entry coordinate on the quantised plane points. For a nearly
+/// parallel float ray the unquantised origin and direction enter a leaf
+/// elsewhere: here the plane points are within half a tick of the float
+/// line, but the x slope is 2e-5, so the entry along z moves by about 0.4
+/// units. Found by the property test (`aimed_ray`), kept as a fixed case.
+#[test]
+fn entry_t_is_that_of_the_fixed_point_ray() {
+    let cell = octree_core::CellBox::from_cell([110, 32, 138], 8).unwrap();
+    let tree =
+        octree_trace::testing::tree_from_leaves(8, Form::Volume, &[(cell, octree_core::NodeKind::InteriorVoxel)]);
+    let ray = IndexRay::from_float(
+        [7039.98099720892, 2726.4862387243265, 9736.19916862944],
+        [0.04303454572982446, -1409.7092246201337, -1975.220105749706],
+    )
+    .unwrap();
+    if let Err(m) = check(trace, &tree, &ray) {
+        panic!("{m}");
+    }
+}
