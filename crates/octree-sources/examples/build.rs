@@ -2,12 +2,14 @@
 //!
 //! `cargo run --release -p octree-sources --example build -- SCENE [DEPTH] [BUILDING_DEPTH]`
 //! with SCENE one of `molecule`, `ocean-t`, `ocean-v`, `ocean-s`, `mri`, `ct`,
-//! `city`. Loading is timed separately from building.
+//! `city`. Loading (reading the files and making the solid) is timed
+//! separately from building, which builds a shell with Oct32 normals and RGB8
+//! colours on one thread.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use octree_core::{BuildOptions, ChannelSpec, Form, Solid, build};
+use octree_core::{BuildOptions, ChannelSpec, ColourEncoding, Form, NormalEncoding, Solid, build};
 use octree_sources::field::{IsoOptions, Isosurface, Side};
 use octree_sources::levitus::{GridOptions, Quantity, SEA_OF_JAPAN, read_levitus};
 
@@ -86,7 +88,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let opts = BuildOptions {
         depth: build_depth,
         form: Form::Shell,
-        channels: ChannelSpec::default(),
+        // Normals and colours, so that every boundary voxel asks the solid for
+        // its surface (the default spec builds no channel and never does).
+        channels: ChannelSpec {
+            normal: Some(NormalEncoding::Oct32),
+            colour: Some(ColourEncoding::Rgb8),
+            diffuse: false,
+        },
         ..BuildOptions::default()
     };
     let t1 = Instant::now();

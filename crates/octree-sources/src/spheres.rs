@@ -73,6 +73,7 @@ pub struct SphereSet {
     order: Vec<u32>,
     nodes: Vec<BvhNode>,
     max_radius: f64,
+    min_radius: f64,
 }
 
 impl SphereSet {
@@ -95,11 +96,13 @@ impl SphereSet {
             }
         }
         let max_radius = balls.iter().map(|b| b.radius).fold(0.0, f64::max);
+        let min_radius = balls.iter().map(|b| b.radius).fold(f64::INFINITY, f64::min);
         let mut set = SphereSet {
             order: (0..balls.len() as u32).collect(),
             balls,
             nodes: Vec::new(),
             max_radius,
+            min_radius,
         };
         set.nodes.push(BvhNode {
             aabb: Aabb::new([0.0; 3], [0.0; 3]),
@@ -169,11 +172,7 @@ impl SphereSet {
         let mut stack = NodeStack::root();
         while let Some(n) = stack.pop() {
             let node = self.nodes[n];
-            let d = box_dist(&node.aabb, p);
-            // Every ball lies inside its node's box, so its signed distance is
-            // at least the distance to the box (or -max_radius when p is in it).
-            let bound = if d > 0.0 { d } else { -self.max_radius };
-            if bound >= best.1 {
+            if self.lower_bound(&node, p) >= best.1 {
                 continue;
             }
             if node.count > 0 {
@@ -185,11 +184,36 @@ impl SphereSet {
                     }
                 }
             } else {
-                stack.push(node.first);
-                stack.push(node.first + 1);
+                // The nearer child goes on top, so it is searched first and
+                // tightens `best` before the other is tested.
+                let (a, b) = (node.first, node.first + 1);
+                let (la, lb) = (
+                    self.lower_bound(&self.nodes[a as usize], p),
+                    self.lower_bound(&self.nodes[b as usize], p),
+                );
+                if la <= lb {
+                    stack.push(b);
+                    stack.push(a);
+                } else {
+                    stack.push(a);
+                    stack.push(b);
+                }
             }
         }
         best
+    }
+
+    /// A lower bound on `|p - c| - r` over the balls of `node`: every ball
+    /// lies in the node's box, and every centre in that box shrunk by the
+    /// smallest radius.
+    fn lower_bound(&self, node: &BvhNode, p: [f64; 3]) -> f64 {
+        // Outside the box p is outside every ball, at least this far from each;
+        // inside it, p may be inside a ball and that bound says nothing.
+        let d = box_dist(&node.aabb, p);
+        let outside = if d > 0.0 { d } else { f64::NEG_INFINITY };
+        let r = self.min_radius;
+        let centres = Aabb::new(node.aabb.min.map(|v| v + r), node.aabb.max.map(|v| v - r));
+        outside.max(box_dist(&centres, p) - self.max_radius)
     }
 }
 
