@@ -21,10 +21,14 @@
 //! non-main axis against the main axis is at most 3 (at most 1, plus a tick,
 //! for rays made from a direction, whose main axis is the largest). In a box
 //! the ray crosses, `A` and `B` then lie within `(s + 1)E` of the box and
-//! `|B - A| <= sE`, so in the doubled coordinates of the state-byte test every
-//! numerator is below `2^33` and every product below `2^66`: products are
-//! formed in `i128`, which costs one `mul` on x86-64. Nothing in the
-//! traversal needs the main axis to be the largest; only these bounds do.
+//! `|B - A| <= sE`: in the doubled coordinates of the state-byte test the
+//! points lie within `[-6E, 8E]` and `|dU| <= 6E` (`seg_for` rejects boxes
+//! whose points lie farther, as they cannot be crossed). The `uv` test's
+//! cross product `K` and its corner offsets then stay below `2^63`
+//! (`Setup::state_fast`), so the whole fast path is `i64`; only the direct
+//! test of the boxes that hold the ray's start forms `i128` products.
+//! Nothing in the traversal needs the main axis to be the largest; only
+//! these bounds do.
 //!
 //! # Boundary rule
 //! Cells are half-open `[lo, hi)` in the original frame. Mirroring an axis
@@ -41,14 +45,19 @@
 //! In a box the crossed children are the children the ray has a point in.
 //! The paper computes them from three projections: in the two planes that
 //! contain the main axis (`uw`, `vw`), the candidates follow from where
-//! `A`, the mean `M` and `B` lie against the box's planes (a lookup in
-//! `octree_tables::projection_candidates`, no multiplication); in the `uv`
-//! plane a quarter is crossed when the ray's parameter intervals inside its
-//! `u` half and its `v` half overlap, which takes cross-multiplications. The
-//! AND of the three candidate bytes is exact (Helly's theorem in 1D: three
-//! intervals of the main-axis parameter that meet pairwise share a point).
-//! The `uv` test is skipped when every candidate lies in one `uv` quarter and
-//! the box is known to be crossed: then that quarter must be crossed.
+//! `A`, the mean `M` and `B` lie against the box's planes: their categories
+//! (`octree_tables::category`, computed here branch-free from the bits)
+//! index `octree_tables::projection_candidates`, no multiplication; each
+//! setup holds that table for its mirroring with the quarters already turned
+//! into children, derived from it at compile time. In the `uv` plane a
+//! quarter is crossed when the ray's parameter intervals inside its `u` half
+//! and its `v` half overlap: the quarter's upper-left corner lies above the
+//! line and its lower-right corner below it. The side of every lattice point
+//! `(iE, jE)` is one cross product `K` of the centre plus multiples of
+//! `E dU`, `E dV` (shifts): two multiplications per box, as the paper
+//! counts, and eight comparisons. The AND of the three candidate bytes is
+//! exact (Helly's theorem in 1D: three intervals of the main-axis parameter
+//! that meet pairwise share a point).
 //!
 //! A ray that starts inside the cube is clipped to `w >= start`. The few
 //! boxes whose slab contains the start (at most a handful per ray) use a
@@ -59,16 +68,18 @@
 use std::cmp::Ordering;
 
 use octree_core::{CellBox, Child, NodeKind, ROOT_EDGE, Tree};
-use octree_tables::{category, child_order, projection_candidates};
+use octree_tables::{PROJECTION_CANDIDATES, child_order};
 
 use crate::ray::{FRAC_BITS, IndexRay, ROOT_TICKS, other_axes};
 use crate::{Hit, Path, Stats};
 
 /// Edge of every box in its local frame, ticks.
 const E: i64 = ROOT_TICKS;
+/// `E = 2^E_LOG2`: the categories are read off the bits of a coordinate.
+const E_LOG2: u32 = 28;
+const _: () = assert!(E == 1 << E_LOG2);
 /// Marks "no start clip in this box".
 const NO_CLIP: i64 = i64::MIN;
-
 /// First leaf hit by `ray`. O(nodes visited), no allocation; never fails.
 pub fn trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     let mut p = Path::default();
@@ -84,7 +95,7 @@ pub fn trace_path(tree: &Tree, ray: &IndexRay, path: &mut Path, stats: &mut Stat
     }
     let setup = Setup::new(ray);
     let seg = setup.root_seg(ray);
-    let state = setup.state(&seg, false);
+    let state = setup.state(&seg);
     if state == 0 {
         return None;
     }
@@ -119,7 +130,7 @@ pub fn trace_from(
     let setup = Setup::new(ray);
     let cell = start.cells[depth];
     let seg = setup.seg_for(ray, cell)?;
-    let state = setup.state(&seg, false);
+    let state = setup.state(&seg);
     if state == 0 {
         return None;
     }
@@ -144,7 +155,7 @@ pub fn trace_from(
 /// state byte for any box directly.
 pub struct BoxRay {
     setup: &'static Setup,
-    seg: Seg,
+    seg: ClipSeg,
 }
 
 impl BoxRay {
@@ -162,7 +173,7 @@ impl BoxRay {
     /// The state byte: bit `c` set iff the ray crosses child `c`. O(1).
     #[inline]
     pub fn state(&self) -> u8 {
-        self.setup.state(&self.seg, false)
+        self.setup.state(&self.seg)
     }
 
     /// The sign octant used with the child-order table.
@@ -178,12 +189,18 @@ struct Seg {
     a: [i64; 2],
     /// `(Bu, Bv)`: on the upper main plane.
     b: [i64; 2],
+}
+
+/// A [`Seg`] with the ray's start.
+#[derive(Clone, Copy, Debug)]
+struct ClipSeg {
+    seg: Seg,
     /// Local main coordinate where the ray starts, or [`NO_CLIP`] when the
     /// whole box lies in front of the start.
     wo: i64,
 }
 
-/// Per-ray constants: axes, mirroring and candidate-byte masks. There are
+/// Per-ray constants: axes, mirroring and candidate-byte tables. There are
 /// 24 of them (3 main axes x 8 mirrorings), made at compile time.
 #[derive(Clone, Copy)]
 struct Setup {
@@ -195,12 +212,20 @@ struct Setup {
     octant: u8,
     /// Original child index -> local halves `hu | hv << 1 | hw << 2`.
     halves: [u8; 8],
-    /// Quarter mask (bit `hw*2 + hu`) -> children, for the `uw` projection.
-    cand_uw: [u8; 16],
-    /// Quarter mask (bit `hw*2 + hv`) -> children, for `vw`.
-    cand_vw: [u8; 16],
-    /// Children in `uv` quarter `hv*2 + hu`.
-    quarter_uv: [u8; 4],
+    /// The `uw` projection: `cat(U0) * 49 + cat(UM) * 7 + cat(U1)` -> the
+    /// candidate children, i.e. `octree_tables::projection_candidates` for
+    /// this setup's `(mu, mw)` with each quarter turned into its two
+    /// children (derived from the table at compile time).
+    tab_u: [u8; 343],
+    /// The same for the `vw` projection (`mv`, `mw`).
+    tab_v: [u8; 343],
+    /// `uv` quarter mask (bit `hv * 2 + hu`) -> the children in those quarters.
+    uv_children: [u8; 16],
+    /// 1 when the upper-left corner test of a `uv` quarter admits equality
+    /// (`u`'s lower bound and `v`'s upper bound both closed: `!mu && mv`).
+    closed_ul: i64,
+    /// 1 when the lower-right corner test admits equality (`mu && !mv`).
+    closed_lr: i64,
 }
 
 /// Every [`Setup`], indexed by `main * 8 + (mu | mv << 1 | mw << 2)`.
@@ -215,6 +240,22 @@ static SETUPS: [Setup; 24] = {
     }
     out
 };
+
+/// The [`octree_tables::category`] of a doubled local coordinate against
+/// the planes `{0, E, 2E}`, read off its bits: `x >> 28` is the gap
+/// `floor(x / E)`, the low bits say whether `x` lies on a plane. Exact for
+/// every `i64` (tested against `category`); branch-free.
+#[inline(always)]
+fn cat(x: i64) -> usize {
+    let on_plane = (x & (E - 1) == 0) as i64;
+    (2 * (x >> E_LOG2) + 2 - on_plane).clamp(0, 6) as usize
+}
+
+/// Index of a projection's category triple in [`Setup::tab_u`].
+#[inline(always)]
+fn cat3(x0: i64, xm: i64, x1: i64) -> usize {
+    (cat(x0) * 7 + cat(xm)) * 7 + cat(x1)
+}
 
 impl Setup {
     /// The setup of a ray: its main axis, and its mirroring taken from the
@@ -273,19 +314,43 @@ impl Setup {
             quarter_uv[(hv * 2 + hu) as usize] |= 1 << c;
             c += 1;
         }
+        let (mu, mv, mw) = (mirror[0] as usize, mirror[1] as usize, mirror[2] as usize);
+        let mut tab_u = [0u8; 343];
+        let mut tab_v = [0u8; 343];
+        let mut i = 0;
+        while i < 343 {
+            let (c0, cm, c1) = (i / 49, i / 7 % 7, i % 7);
+            tab_u[i] = cand_uw[PROJECTION_CANDIDATES[mu][mw][c0][cm][c1] as usize];
+            tab_v[i] = cand_vw[PROJECTION_CANDIDATES[mv][mw][c0][cm][c1] as usize];
+            i += 1;
+        }
+        let mut uv_children = [0u8; 16];
+        let mut q = 0;
+        while q < 16 {
+            let mut k = 0;
+            while k < 4 {
+                if q & (1 << k) != 0 {
+                    uv_children[q] |= quarter_uv[k];
+                }
+                k += 1;
+            }
+            q += 1;
+        }
         Setup {
             axes,
             mirror,
             octant,
             halves,
-            cand_uw,
-            cand_vw,
-            quarter_uv,
+            tab_u,
+            tab_v,
+            uv_children,
+            closed_ul: (!mirror[0] && mirror[1]) as i64,
+            closed_lr: (mirror[0] && !mirror[1]) as i64,
         }
     }
 
     /// The ray in the root's local frame.
-    fn root_seg(&self, ray: &IndexRay) -> Seg {
+    fn root_seg(&self, ray: &IndexRay) -> ClipSeg {
         let (lower, upper) = ray.planes();
         // With the main axis mirrored the ray meets local w = 0 at the
         // original upper plane.
@@ -300,12 +365,12 @@ impl Setup {
                 if w <= 0 { NO_CLIP } else { w }
             }
         };
-        Seg { a, b, wo }
+        ClipSeg { seg: Seg { a, b }, wo }
     }
 
     /// The ray in the local frame of `cell`, computed directly from the root
     /// frame; `None` when the ray cannot cross `cell`.
-    fn seg_for(&self, ray: &IndexRay, cell: CellBox) -> Option<Seg> {
+    fn seg_for(&self, ray: &IndexRay, cell: CellBox) -> Option<ClipSeg> {
         let root = self.root_seg(ray);
         let d = cell.depth() as u32;
         let edge = cell.edge() as i64;
@@ -322,21 +387,26 @@ impl Setup {
         };
         let (ku, kv, kw) = (k(0), k(1), k(2));
         let scale = 1i128 << d;
+        let (ra, rb) = (root.seg.a, root.seg.b);
         let local = |a: i64, b: i64, kx: i64| -> i128 {
             // Root-frame line at the cell's lower main plane, shifted to the
             // cell and scaled by 2^d: (a - kx*E/2^d) * 2^d + (b - a) * kw.
             (a as i128 - kx as i128 * (E as i128 >> d)) * scale + (b as i128 - a as i128) * kw as i128
         };
-        let au = local(root.a[0], root.b[0], ku);
-        let av = local(root.a[1], root.b[1], kv);
-        let du = root.b[0] as i128 - root.a[0] as i128;
-        let dv = root.b[1] as i128 - root.a[1] as i128;
+        let au = local(ra[0], rb[0], ku);
+        let av = local(ra[1], rb[1], kv);
+        let du = rb[0] as i128 - ra[0] as i128;
+        let dv = rb[1] as i128 - ra[1] as i128;
         let bu = au + du;
         let bv = av + dv;
-        // A crossed cell sees its points within (s + 1)E of itself for a slope
-        // s <= 3 (what `IndexRay` admits); anything farther cannot cross.
-        let lim = 5 * E as i128;
-        if [au, av, bu, bv].iter().any(|&x| x < -lim || x > lim) {
+        // A crossed cell [0, E] sees its points within [-sE, (s + 1)E] for a
+        // slope s <= 3 (what `IndexRay` admits); anything farther cannot
+        // cross. The bound is also what keeps `state_fast`'s products in
+        // `i64`.
+        if [au, av, bu, bv]
+            .iter()
+            .any(|&x| x < -3 * E as i128 || x > 4 * E as i128)
+        {
             return None;
         }
         let wo = if root.wo == NO_CLIP {
@@ -351,84 +421,73 @@ impl Setup {
                 w as i64
             }
         };
-        Some(Seg {
-            a: [au as i64, av as i64],
-            b: [bu as i64, bv as i64],
+        Some(ClipSeg {
+            seg: Seg {
+                a: [au as i64, av as i64],
+                b: [bu as i64, bv as i64],
+            },
             wo,
         })
     }
 
     /// The state byte of a box: bit `c` set iff the ray crosses child `c`
-    /// (original child numbering). `known_crossed`: the box itself is known
-    /// to be crossed, which lets the `uv` test be skipped in easy cases.
+    /// (original child numbering).
     #[inline]
-    fn state(&self, s: &Seg, known_crossed: bool) -> u8 {
+    fn state(&self, s: &ClipSeg) -> u8 {
         if s.wo != NO_CLIP {
-            return self.state_clipped(s);
+            return self.state_direct(s);
         }
-        let [mu, mv, mw] = self.mirror;
+        self.state_fast(&s.seg)
+    }
+
+    /// The state byte of a box that lies wholly in front of the ray's start.
+    ///
+    /// Bounds (doubled local units, slope `s <= 3`): every box it is called
+    /// on either is the root (points within `[-2E, 4E]`), or is crossed, or
+    /// passed `seg_for`'s check; in each case the points lie within
+    /// `[-6E, 8E]` and `|U1 - U0| <= 6E`, so `|E - UM| * |dV| <= 42 E^2 <
+    /// 2^62`, `K` below is under `2^63` and every sum formed with `E dU`,
+    /// `E dV` (under `2^60`) stays in `i64`.
+    #[inline]
+    fn state_fast(&self, s: &Seg) -> u8 {
         // Doubled local coordinates: the box is [0, 2E] with middle plane E.
         let (u0, um, u1) = (2 * s.a[0], s.a[0] + s.b[0], 2 * s.b[0]);
         let (v0, vm, v1) = (2 * s.a[1], s.a[1] + s.b[1], 2 * s.b[1]);
-        let qa = projection_candidates(mu, mw, category(u0, E), category(um, E), category(u1, E));
-        let qb = projection_candidates(mv, mw, category(v0, E), category(vm, E), category(v1, E));
-        let cand = self.cand_uw[qa as usize] & self.cand_vw[qb as usize];
-        if cand == 0 {
-            return 0;
-        }
-        let mut quarters = 0;
-        for q in 0..4 {
-            quarters += (cand & self.quarter_uv[q] != 0) as u32;
-        }
-        if known_crossed && quarters == 1 {
-            return cand;
-        }
+        let cand = self.tab_u[cat3(u0, um, u1)] & self.tab_v[cat3(v0, vm, v1)];
         // The uv projection. A quarter holding a candidate already has its u
         // interval and its v interval meeting the slab (that is what the uw
         // and vw projections checked), so by Helly in 1D it is crossed iff
-        // the two intervals meet each other: two cross-multiplications.
+        // the two intervals meet each other: the quarter's upper-left corner
+        // lies above the line and its lower-right corner below it.
         let (du, dv) = (u1 - u0, v1 - v0);
         if du == 0 || dv == 0 {
             // A constant coordinate's interval is the whole line.
             return cand;
         }
-        // lo_u(h) < hi_v(h') with lo_u = (hE - u0)/du, hi_v = ((h'+1)E - v0)/dv;
-        // equal bounds meet only when both are closed (u's lower bound is
-        // closed when u is not mirrored, v's upper bound when v is).
-        let before = |lo_n: i64, lo_d: i64, hi_n: i64, hi_d: i64, closed: bool| {
-            let l = lo_n as i128 * hi_d as i128;
-            let r = hi_n as i128 * lo_d as i128;
-            l < r || (closed && l == r)
-        };
-        let mut uv = 0u8;
-        for q in 0..4usize {
-            let qm = self.quarter_uv[q];
-            if cand & qm == 0 {
-                continue;
-            }
-            let (hu, hv) = ((q & 1) as i64, (q >> 1) as i64);
-            let (lo_u, hi_u) = (hu * E - u0, (hu + 1) * E - u0);
-            let (lo_v, hi_v) = (hv * E - v0, (hv + 1) * E - v0);
-            if before(lo_u, du, hi_v, dv, !mu && mv) && before(lo_v, dv, hi_u, du, !mv && mu) {
-                uv |= qm;
-            }
-        }
-        cand & uv
-    }
-
-    /// The state byte of a box that holds the ray's start: a direct interval
-    /// test per child, with the start as one more interval.
-    fn state_clipped(&self, s: &Seg) -> u8 {
-        self.state_direct(s)
+        // c(i, j) = (iE - UM) dV - (jE - VM) dU, the side of lattice point
+        // (iE, jE) (negative: above the line), is K + (i-1) E dV - (j-1) E dU:
+        // two products for the whole box. Quarter (hu, hv) is crossed iff
+        // c(hu, hv+1) < 0 and c(hu+1, hv) > 0, ties included where both
+        // bounds are closed (u's lower with v's upper, v's lower with u's
+        // upper); the closed flags fold into K.
+        let k = (E - um) * dv - (E - vm) * du;
+        let (p, q) = (dv << E_LOG2, du << E_LOG2);
+        let k1 = k - self.closed_ul;
+        let k2 = k + self.closed_lr;
+        let m = ((k1 < p) & (k2 > -q)) as usize
+            | (((k1 < 0) & (k2 > -(p + q))) as usize) << 1
+            | (((k1 < p + q) & (k2 > 0)) as usize) << 2
+            | (((k1 < q) & (k2 > -p)) as usize) << 3;
+        cand & self.uv_children[m]
     }
 
     /// The state byte by a direct interval test per child (the start, if
-    /// any, as one more interval). Also the independent check of the fast
-    /// path in tests.
-    fn state_direct(&self, s: &Seg) -> u8 {
+    /// any, as one more interval): the boxes that hold the ray's start, and
+    /// the independent check of the fast path in tests.
+    fn state_direct(&self, s: &ClipSeg) -> u8 {
         let [mu, mv, mw] = self.mirror;
-        let (u0, u1) = (2 * s.a[0], 2 * s.b[0]);
-        let (v0, v1) = (2 * s.a[1], 2 * s.b[1]);
+        let (u0, u1) = (2 * s.seg.a[0], 2 * s.seg.b[0]);
+        let (v0, v1) = (2 * s.seg.a[1], 2 * s.seg.b[1]);
         let sl = slab(mw);
         let clip = if s.wo == NO_CLIP {
             sl
@@ -475,31 +534,38 @@ impl Setup {
         res
     }
 
-    /// The ray in child `c` of a box.
-    #[inline]
+    /// The ray in child `c` of a box: the child's half of the box doubled
+    /// back to `[0, E]`.
+    #[inline(always)]
     fn child_seg(&self, s: &Seg, c: u8) -> Seg {
         let h = self.halves[c as usize];
         let hu = (h & 1) as i64 * E;
         let hv = ((h >> 1) & 1) as i64 * E;
-        let upper_w = (h >> 2) & 1 != 0;
-        let (a, b) = if upper_w {
-            (
-                [s.a[0] + s.b[0] - hu, s.a[1] + s.b[1] - hv],
-                [2 * s.b[0] - hu, 2 * s.b[1] - hv],
-            )
+        let mid = [s.a[0] + s.b[0], s.a[1] + s.b[1]];
+        let (lo, hi) = if h & 4 != 0 {
+            (mid, [2 * s.b[0], 2 * s.b[1]])
         } else {
-            (
-                [2 * s.a[0] - hu, 2 * s.a[1] - hv],
-                [s.a[0] + s.b[0] - hu, s.a[1] + s.b[1] - hv],
-            )
+            ([2 * s.a[0], 2 * s.a[1]], mid)
         };
+        Seg {
+            a: [lo[0] - hu, lo[1] - hv],
+            b: [hi[0] - hu, hi[1] - hv],
+        }
+    }
+
+    /// [`Setup::child_seg`] with the start carried along.
+    fn child_seg_clip(&self, s: &ClipSeg, c: u8) -> ClipSeg {
+        let upper_w = self.halves[c as usize] & 4 != 0;
         let wo = if s.wo == NO_CLIP {
             NO_CLIP
         } else {
             let w = 2 * s.wo - if upper_w { E } else { 0 };
             if w <= 0 { NO_CLIP } else { w }
         };
-        Seg { a, b, wo }
+        ClipSeg {
+            seg: self.child_seg(&s.seg, c),
+            wo,
+        }
     }
 }
 
@@ -514,7 +580,7 @@ fn walk(
     setup: &Setup,
     node: u32,
     cell: CellBox,
-    seg: Seg,
+    seg: ClipSeg,
     state: u8,
     path: &mut Path,
     depth: usize,
@@ -538,8 +604,8 @@ fn walk(
                 return Some(make_hit(ray, leaf, kind, cell.child(c)));
             }
             Child::Node(j) => {
-                let cs = setup.child_seg(&seg, c);
-                let st = setup.state(&cs, true);
+                let cs = setup.child_seg_clip(&seg, c);
+                let st = setup.state(&cs);
                 if st != 0
                     && let Some(h) = walk(tree, ray, setup, j, cell.child(c), cs, st, path, depth + 1, stats)
                 {
@@ -699,6 +765,25 @@ mod tests {
         z ^ (z >> 31)
     }
 
+    /// The branch-free category equals the table crate's, on and around
+    /// every plane and far away.
+    #[test]
+    fn cat_equals_category() {
+        let mut seed = 3u64;
+        let mut xs = vec![i64::MIN, i64::MIN + 1, i64::MAX, i64::MAX - 1];
+        for p in -20..=20i64 {
+            for d in -2..=2 {
+                xs.push(p * E + d);
+            }
+        }
+        for _ in 0..100_000 {
+            xs.push((rng(&mut seed) % (40 * E as u64)) as i64 - 20 * E);
+        }
+        for x in xs {
+            assert_eq!(cat(x), octree_tables::category(x, E) as usize, "x = {x}");
+        }
+    }
+
     /// The projection fast path equals the direct per-child test on random
     /// and lattice-aligned segments, for every main axis and mirroring.
     #[test]
@@ -745,16 +830,26 @@ mod tests {
                     let setup = Setup::new(&ray);
                     let seg = setup.root_seg(&ray);
                     let direct = setup.state_direct(&seg);
-                    assert_eq!(setup.state(&seg, false), direct, "ray {ray:?}");
+                    assert_eq!(setup.state(&seg), direct, "ray {ray:?}");
                     if direct != 0 {
-                        assert_eq!(setup.state(&seg, true), direct, "known-crossed shortcut, ray {ray:?}");
                         n += 1;
-                        // One level down, through every crossed child.
+                        // Two levels down, through every crossed child.
                         for c in 0..8u8 {
                             if direct & (1 << c) != 0 {
-                                let cs = setup.child_seg(&seg, c);
-                                assert_eq!(setup.state(&cs, true), setup.state_direct(&cs), "child {c} of {ray:?}");
-                                assert_ne!(setup.state_direct(&cs), 0, "a crossed child has crossed children");
+                                let cs = setup.child_seg_clip(&seg, c);
+                                let st = setup.state_direct(&cs);
+                                assert_eq!(setup.state(&cs), st, "child {c} of {ray:?}");
+                                assert_ne!(st, 0, "a crossed child has crossed children");
+                                for g in 0..8u8 {
+                                    if st & (1 << g) != 0 {
+                                        let gs = setup.child_seg_clip(&cs, g);
+                                        assert_eq!(
+                                            setup.state(&gs),
+                                            setup.state_direct(&gs),
+                                            "grandchild {c}/{g} of {ray:?}"
+                                        );
+                                    }
+                                }
                             }
                         }
                     }
