@@ -396,31 +396,47 @@ impl Builder<'_> {
 
     fn finish_tree(&self, res: Res, levels: Levels) -> Result<Tree, Error> {
         let form = if self.shell { Form::Shell } else { Form::Volume };
-        let (root, leaves): (Root, Vec<LeafRec>) = match res {
+        let (root, leaf_levels): (Root, Vec<Vec<LeafRec>>) = match res {
             Res::Empty => (Root::Empty, Vec::new()),
-            Res::Surface(r) => (Root::Leaf(NodeKind::BoundaryVoxel), vec![r]),
+            Res::Surface(r) => (Root::Leaf(NodeKind::BoundaryVoxel), vec![vec![r]]),
             Res::Full => {
                 let (kind, r) = self.full_leaf(CellBox::ROOT).expect("the root touches the root faces");
-                (Root::Leaf(kind), vec![r])
+                (Root::Leaf(kind), vec![vec![r]])
             }
-            Res::Node => (Root::Node, levels.leaves.iter().flatten().copied().collect()),
+            Res::Node => (Root::Node, levels.leaves),
         };
         let masks: Vec<Masks> = levels.masks.into_iter().flatten().collect();
-        let normals: Vec<[f32; 3]> = leaves.iter().map(|r| r.normal).collect();
+        let n: usize = leaf_levels.iter().map(Vec::len).sum();
         // Interior leaves have no colour of their own. They repeat the first
         // boundary leaf's so that they add no palette entry: the volume's
         // palette (and its fall-back to RGB past 256 colours) is then that of
         // its shell, and `to_shell` equals a direct shell build.
-        let fill = leaves.iter().find(|r| !r.interior).map_or([0; 3], |r| r.colour);
-        let colours: Vec<[u8; 3]> = leaves
+        let fill = leaf_levels
             .iter()
-            .map(|r| if r.interior { fill } else { r.colour })
-            .collect();
+            .flatten()
+            .find(|r| !r.interior)
+            .map_or([0; 3], |r| r.colour);
+        // Encode level by level, dropping each level's records as it goes:
+        // the peak is the records plus the encoded channels, not three
+        // copies of the records.
+        let mut normals = self.spec.normal.map(|e| Normals::with_capacity(e, n));
+        let mut colours: Vec<[u8; 3]> = Vec::with_capacity(if self.spec.colour.is_some() { n } else { 0 });
+        for level in leaf_levels {
+            for r in &level {
+                if let Some(nm) = normals.as_mut() {
+                    nm.push(r.normal);
+                }
+                if self.spec.colour.is_some() {
+                    colours.push(if r.interior { fill } else { r.colour });
+                }
+            }
+        }
         let channels = Channels {
-            normal: self.spec.normal.map(|e| Normals::encode(e, &normals)),
+            normal: normals,
             colour: self.spec.colour.map(|e| Colours::encode(e, &colours)),
-            diffuse: self.spec.diffuse.then(|| vec![0; leaves.len()]),
+            diffuse: self.spec.diffuse.then(|| vec![0; n]),
         };
+        drop(colours);
         Tree::from_bfs(form, self.depth, self.frame, root, &masks, channels)
     }
 }

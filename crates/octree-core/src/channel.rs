@@ -69,6 +69,25 @@ impl Normals {
         }
     }
 
+    /// An empty channel with room for `n` normals.
+    pub fn with_capacity(enc: NormalEncoding, n: usize) -> Normals {
+        match enc {
+            NormalEncoding::F32x3 => Normals::F32x3(Vec::with_capacity(n)),
+            NormalEncoding::Oct32 => Normals::Oct32(Vec::with_capacity(n)),
+            NormalEncoding::Oct16 => Normals::Oct16(Vec::with_capacity(n)),
+        }
+    }
+
+    /// Encode and append one normal, exactly as [`Normals::encode`] would.
+    #[inline]
+    pub fn push(&mut self, n: [f32; 3]) {
+        match self {
+            Normals::F32x3(v) => v.push(n),
+            Normals::Oct32(v) => v.push(oct_encode(n, 16)),
+            Normals::Oct16(v) => v.push(oct_encode(n, 8) as u16),
+        }
+    }
+
     /// The encoding.
     pub fn encoding(&self) -> NormalEncoding {
         match self {
@@ -129,9 +148,16 @@ impl Colours {
     /// Encode colours; `Palette` falls back to `Rgb8` past 256 distinct colours.
     pub fn encode(enc: ColourEncoding, colours: &[[u8; 3]]) -> Colours {
         if enc == ColourEncoding::Palette {
-            let mut palette: Vec<[u8; 3]> = colours.to_vec();
-            palette.sort_unstable();
-            palette.dedup();
+            // At most 257 distinct colours are ever collected, so this costs no
+            // copy of the leaves' colours.
+            let mut set = std::collections::BTreeSet::new();
+            for c in colours {
+                set.insert(*c);
+                if set.len() > 256 {
+                    break;
+                }
+            }
+            let palette: Vec<[u8; 3]> = set.into_iter().collect();
             if palette.len() <= 256 {
                 let index = colours
                     .iter()
