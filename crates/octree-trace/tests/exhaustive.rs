@@ -47,16 +47,28 @@ fn depth1_all_masks_main_z_negative() {
     depth1(2, false);
 }
 
-/// Lines steeper than 45 degrees against the main axis, written on its planes.
-#[test]
-fn depth1_all_masks_steep_lines() {
-    let mut tally = octree_trace::testing::Tally::new("depth 1, 256 masks, steep lines, every axis and sign");
-    for main in 0..3 {
-        for positive in [true, false] {
-            tally.merge(suites::depth1_all_masks(trace, main, positive, Slopes::Steep));
-        }
+fn depth1_steep(main: usize) {
+    let mut tally = octree_trace::testing::Tally::new(format!("depth 1, 256 masks, steep lines, main {main}"));
+    for positive in [true, false] {
+        tally.merge(suites::depth1_all_masks(trace, main, positive, Slopes::Steep));
     }
     tally.assert_clean();
+}
+
+/// Lines steeper than 45 degrees against the main axis, written on its planes.
+#[test]
+fn depth1_all_masks_steep_lines_main_x() {
+    depth1_steep(0);
+}
+
+#[test]
+fn depth1_all_masks_steep_lines_main_y() {
+    depth1_steep(1);
+}
+
+#[test]
+fn depth1_all_masks_steep_lines_main_z() {
+    depth1_steep(2);
 }
 
 #[test]
