@@ -1156,7 +1156,7 @@ pub struct Tally {
     pub name: String,
     /// Rays compared.
     pub rays: u64,
-    /// Rays where the reference reports a hit.
+    /// Rays where the expected answer is a hit (counted by [`Tally::run`]).
     pub hits: u64,
     /// Rays with a different leaf.
     pub wrong_leaf: u64,
