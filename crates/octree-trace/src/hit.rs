@@ -11,7 +11,8 @@ pub struct Hit {
     pub kind: NodeKind,
     /// The leaf's cell: depth and integer cell coordinates.
     pub cell: CellBox,
-    /// Ray parameter where the ray enters the leaf (0 when it starts inside);
+    /// Ray parameter where the ray enters the leaf (the ray's start when it
+    /// starts inside: 0 for a ray made from an origin);
     /// world distance for a unit-length world direction.
     pub t: f64,
 }
