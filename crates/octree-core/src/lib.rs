@@ -23,6 +23,7 @@ pub mod channel;
 pub mod csg;
 pub mod error;
 pub mod frame;
+pub mod lod;
 pub mod node;
 pub mod solid;
 pub mod storage;
@@ -33,6 +34,7 @@ pub use channel::{ChannelSpec, Channels, ColourEncoding, Colours, NormalEncoding
 pub use csg::{Op, combine};
 pub use error::{Error, ErrorKind};
 pub use frame::{Aabb, CellBox, Frame, MAX_DEPTH, ROOT_EDGE, ROOT_LOG2, child_index};
+pub use lod::{Aggregates, ColourFilter};
 pub use node::{Child, Masks, Node, NodeKind};
 pub use solid::{BoxSolid, Sphere, Union};
 pub use tree::{Form, KindCounts, Memory, Root, Tree};

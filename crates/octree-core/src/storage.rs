@@ -28,6 +28,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use crate::channel::{Channels, ColourEncoding, Colours, NormalEncoding, Normals};
 use crate::error::{Error, ErrorKind};
 use crate::frame::{Frame, MAX_DEPTH};
+use crate::lod::{Aggregates, ColourFilter};
 use crate::node::{Masks, NodeKind};
 use crate::tree::{Form, Root, Tree};
 
@@ -105,6 +106,9 @@ enum SectionId {
     Palette,
     Colours,
     Diffuse,
+    /// Optional, always last: per-node aggregates (`lod`). Its presence is
+    /// told by the section count alone, so files without it read as before.
+    Aggregates,
 }
 
 impl SectionId {
@@ -116,6 +120,7 @@ impl SectionId {
             SectionId::Palette => *b"PALT",
             SectionId::Colours => *b"COLR",
             SectionId::Diffuse => *b"DIFF",
+            SectionId::Aggregates => *b"AGGR",
         }
     }
 
@@ -127,6 +132,7 @@ impl SectionId {
             SectionId::Palette => "PALT (palette)",
             SectionId::Colours => "COLR (colours)",
             SectionId::Diffuse => "DIFF (diffuse)",
+            SectionId::Aggregates => "AGGR (node aggregates)",
         }
     }
 }
@@ -194,6 +200,14 @@ impl Layout {
             s.push((SectionId::Diffuse, n));
         }
         s
+    }
+
+    /// Decoded length of the optional aggregates section: the filter byte,
+    /// then per node a coverage byte, a normal (as the leaf normals are
+    /// encoded) and an RGB colour (when the tree has colours). O(1).
+    fn aggregates_len(&self) -> u64 {
+        let per_node = 1 + self.normal.map_or(0, |e| e.bytes() as u64) + if self.colour.is_some() { 3 } else { 0 };
+        1 + self.n_nodes * per_node
     }
 
     /// The header bytes, CRC included.
@@ -476,6 +490,10 @@ fn encode(tree: &Tree, level: i32) -> Vec<u8> {
         payloads.iter().map(|(id, p)| (*id, p.len() as u64)).collect::<Vec<_>>(),
         layout.sections()
     );
+    if let Some(a) = tree.aggregates() {
+        payloads.push((SectionId::Aggregates, encode_aggregates(a)));
+        debug_assert_eq!(payloads.last().map(|p| p.1.len() as u64), Some(layout.aggregates_len()));
+    }
 
     let mut zc = zstd::bulk::Compressor::new(level).expect("a valid zstd level");
     let stored: Vec<(SectionId, u64, Vec<u8>)> = payloads
@@ -500,6 +518,24 @@ fn encode(tree: &Tree, level: i32) -> Vec<u8> {
         out.extend_from_slice(z);
     }
     debug_assert_eq!(out.len(), file_len);
+    out
+}
+
+/// The filter code, the coverage plane, the normals as the leaf normals are
+/// coded (node order, no reordering) and the colours as delta-coded planes.
+fn encode_aggregates(a: &Aggregates) -> Vec<u8> {
+    let identity = LeafOrder {
+        boundary: Vec::new(),
+        n_boundary: a.len(),
+    };
+    let mut out = vec![a.filter().code()];
+    out.extend_from_slice(a.coverages());
+    if let Some(n) = a.normals() {
+        out.extend(encode_normals(n, &identity));
+    }
+    if let Some(c) = a.colours() {
+        out.extend(delta_planes(c));
+    }
     out
 }
 
@@ -685,7 +721,10 @@ fn decode(bytes: &[u8]) -> Result<Tree, Error> {
         ));
     }
     let expected = layout.sections();
-    if n_sections as usize != expected.len() {
+    // One more section than the channel layout calls for is the optional
+    // aggregates section.
+    let with_aggregates = n_sections as usize == expected.len() + 1;
+    if n_sections as usize != expected.len() && !with_aggregates {
         return Err(Error::corrupt(
             "section count",
             format!("{n_sections} where the channel layout calls for {}", expected.len()),
@@ -697,6 +736,18 @@ fn decode(bytes: &[u8]) -> Result<Tree, Error> {
     for &(id, want_len) in &expected {
         payloads.push(read_section(&mut r, &mut zd, id, want_len)?);
     }
+    let agg_payload = if with_aggregates {
+        // At most 16 bytes per node, and nodes are bounded by the header
+        // check; `read_section` bounds the buffer by the stored bytes too.
+        Some(read_section(
+            &mut r,
+            &mut zd,
+            SectionId::Aggregates,
+            layout.aggregates_len(),
+        )?)
+    } else {
+        None
+    };
     if r.remaining() != 0 {
         return Err(Error::corrupt(
             "file length",
@@ -735,10 +786,43 @@ fn decode(bytes: &[u8]) -> Result<Tree, Error> {
             ),
         )
     })?;
-    Tree::from_bfs(layout.form, layout.depth, frame, layout.root, &masks, channels).map_err(|e| match e.kind() {
-        ErrorKind::Invalid(msg) => Error::corrupt("tree", msg.clone()),
-        _ => e,
-    })
+    let mut tree =
+        Tree::from_bfs(layout.form, layout.depth, frame, layout.root, &masks, channels).map_err(|e| {
+            match e.kind() {
+                ErrorKind::Invalid(msg) => Error::corrupt("tree", msg.clone()),
+                _ => e,
+            }
+        })?;
+    if let Some(p) = agg_payload {
+        let a = decode_aggregates(&layout, &p)?;
+        a.check(&tree)
+            .map_err(|e| Error::corrupt("aggregates", e.to_string()))?;
+        tree.set_aggregates(Some(a));
+    }
+    Ok(tree)
+}
+
+/// Inverse of [`encode_aggregates`]; `b` has the length
+/// `Layout::aggregates_len` calls for (checked by [`read_section`]).
+fn decode_aggregates(layout: &Layout, b: &[u8]) -> Result<Aggregates, Error> {
+    let n = layout.n_nodes as usize;
+    let (code, rest) = b.split_at(1.min(b.len()));
+    let filter = code
+        .first()
+        .and_then(|&c| ColourFilter::from_code(c))
+        .ok_or_else(|| Error::corrupt("aggregates", format!("unknown colour filter {code:?}")))?;
+    let (coverage, mut rest) = rest.split_at(n.min(rest.len()));
+    let identity = LeafOrder {
+        boundary: Vec::new(),
+        n_boundary: n,
+    };
+    let normal = layout.normal.map(|enc| {
+        let (nb, r) = rest.split_at((n * enc.bytes()).min(rest.len()));
+        rest = r;
+        decode_normals(enc, nb, &identity)
+    });
+    let colour = layout.colour.map(|_| undelta_planes::<3>(rest));
+    Ok(Aggregates::from_parts(filter, coverage.to_vec(), normal, colour))
 }
 
 /// Read, check and decompress one section whose decoded length must be

@@ -12,6 +12,7 @@
 use crate::channel::{ChannelSpec, Channels};
 use crate::error::{Error, ErrorKind};
 use crate::frame::{CellBox, Frame, MAX_DEPTH};
+use crate::lod::Aggregates;
 use crate::node::{Child, Masks, Node, NodeKind};
 
 /// Which nodes a tree holds.
@@ -50,7 +51,9 @@ pub enum Root {
 /// masks nest; the breadth-first child offsets are consistent; no node is
 /// deeper than `depth - 1` and no leaf deeper than `depth <= MAX_DEPTH`; a
 /// shell holds boundary leaves only; no node has eight full children (they
-/// would have been one term); every channel has one entry per leaf.
+/// would have been one term); every channel has one entry per leaf; the
+/// optional node aggregates (see `lod`) have one entry per node and mirror
+/// the leaf channels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tree {
     form: Form,
@@ -60,6 +63,7 @@ pub struct Tree {
     nodes: Vec<Node>,
     n_leaves: u32,
     channels: Channels,
+    aggregates: Option<Aggregates>,
 }
 
 /// Counts per node kind.
@@ -210,6 +214,7 @@ impl Tree {
             nodes,
             n_leaves,
             channels,
+            aggregates: None,
         })
     }
 
@@ -266,6 +271,19 @@ impl Tree {
     /// The attribute channels.
     pub fn channels(&self) -> &Channels {
         &self.channels
+    }
+
+    /// The per-node aggregates (mean normal, colour, coverage), if built
+    /// (see [`Tree::with_aggregates`]).
+    #[inline]
+    pub fn aggregates(&self) -> Option<&Aggregates> {
+        self.aggregates.as_ref()
+    }
+
+    /// Attach aggregates; `lod` and `storage` check them against the tree
+    /// first (`Aggregates::check`).
+    pub(crate) fn set_aggregates(&mut self, a: Option<Aggregates>) {
+        self.aggregates = a;
     }
 
     /// Replace the precomputed diffuse channel (one value per leaf).
@@ -371,6 +389,7 @@ impl Tree {
             nodes: Vec::new(),
             n_leaves: 0,
             channels: self.channels.select(&[]),
+            aggregates: None,
         };
         match self.root {
             Root::Empty => return shell_root(Root::Empty),
