@@ -73,6 +73,10 @@ use octree_tables::{PROJECTION_CANDIDATES, child_order};
 use crate::ray::{FRAC_BITS, IndexRay, ROOT_TICKS, other_axes};
 use crate::{Hit, Path, Stats};
 
+// Level-of-detail traversal: its own walker over this module's arithmetic.
+mod lod;
+pub use lod::{Lod, LodHit, LodTarget, trace_lod};
+
 /// Edge of every box in its local frame, ticks.
 const E: i64 = ROOT_TICKS;
 /// `E = 2^E_LOG2`: the categories are read off the bits of a coordinate.

@@ -20,5 +20,5 @@ pub mod reference;
 pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
-pub use integer::{BoxRay, trace, trace_from, trace_path};
+pub use integer::{BoxRay, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};
