@@ -20,7 +20,7 @@
 use octree_core::{CellBox, Child, NodeKind, Tree};
 use octree_tables::child_order;
 
-use super::{ClipSeg, NO_CLIP, POPCOUNT, Seg, Setup, entry_t};
+use super::{ClipSeg, NO_CLIP, Seg, Setup, entry_t};
 use crate::{Hit, IndexRay, Stats};
 
 /// The level-of-detail rule of one frame.
@@ -158,7 +158,7 @@ fn walk(w: &mut Walker, node: u32, cell: CellBox, seg: &Seg, state: u8) -> bool 
             }
             return true;
         }
-        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
+        let j = n.first_node() + (n.node_mask() & (bit - 1)).count_ones();
         let cs = w.setup.child_seg(seg, c);
         let st = w.setup.state_fast(&cs);
         if walk(w, j, cell.child(c), &cs, st) {
@@ -186,7 +186,7 @@ fn walk_clip(w: &mut Walker, node: u32, cell: CellBox, seg: &ClipSeg, state: u8)
             }
             return true;
         }
-        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
+        let j = n.first_node() + (n.node_mask() & (bit - 1)).count_ones();
         let cs = w.setup.child_seg_clip(seg, c);
         let found = if cs.wo == NO_CLIP {
             let st = w.setup.state_fast(&cs.seg);
