@@ -1,6 +1,8 @@
 //! Traces primary rays at a depth-9 sphere many times, for profilers
 //! (`perf record`, `valgrind --tool=callgrind`). Prints ns per ray.
 //! Usage: `cargo run --release -p octree-trace --example profile [integer|float] [depth]`.
+//! `REPS` (default 20) sets the repetitions; instructions per ray are
+//! `(Ir(REPS=n) - Ir(REPS=0)) / (n * 65536)` under `valgrind --tool=callgrind`.
 
 use octree_core::{BuildOptions, Form, Sphere, build};
 use octree_trace::{Stats, WorldRay, float, integer};
@@ -48,6 +50,12 @@ fn main() {
         for r in &rays {
             hits += f(&tree, r, &mut st).is_some() as u64;
         }
+    }
+    if reps == 0 {
+        // The baseline run for instruction counts: everything but the traces
+        // (and no panic, whose backtrace would cost ~150M instructions).
+        println!("{which} depth {depth}: 0 reps");
+        return;
     }
     let ns = start.elapsed().as_nanos() as f64 / (reps * rays.len()) as f64;
     println!(

@@ -36,10 +36,18 @@
 //! uses cells open below and closed above; the rule travels with the
 //! mirroring and the traversal is exact for the fixed-point ray it is given
 //! (the same leaf as `reference::trace`, tested exhaustively). Because cells
-//! partition space, the rule is watertight: a point of the ray always lies
-//! in exactly one cell, so no ray passes between face- or edge-adjacent
-//! leaves. Ties need no breaking beyond this: a ray through an edge or a
-//! corner visits, in order, the cells that own the points it passes.
+//! partition space, a point of the ray always lies in exactly one cell: no
+//! ray passes between two *face*-adjacent leaves (walls, quads and blocks
+//! are tested at depths 10 and 14). The rule is **not** watertight for two
+//! leaves that share only an edge: a line through that edge, pointing
+//! between them (e.g. children 2 and 4, a line through `x = y = h` with
+//! slope +1 in `xy`), owns only points of the other two cells
+//! (`reference::tests::diagonal_pair_lets_the_perpendicular_ray_through_their_edge`).
+//! DESIGN.md asks for edge watertightness too; only closed cells with a tie
+//! rule give it, and they make the crossed set at a corner non-chains (all 8
+//! children on the main diagonal), so this is a documented limit, not a bug.
+//! Ties need no breaking beyond this: a ray through an edge or a corner
+//! visits, in order, the cells that own the points it passes.
 //!
 //! # The state byte
 //! In a box the crossed children are the children the ray has a point in.
@@ -67,7 +75,7 @@
 
 use std::cmp::Ordering;
 
-use octree_core::{CellBox, Child, NodeKind, ROOT_EDGE, Tree};
+use octree_core::{CellBox, Child, MAX_DEPTH, Node, NodeKind, ROOT_EDGE, Tree};
 use octree_tables::{PROJECTION_CANDIDATES, child_order};
 
 use crate::ray::{FRAC_BITS, IndexRay, ROOT_TICKS, other_axes};
@@ -84,10 +92,24 @@ const E_LOG2: u32 = 28;
 const _: () = assert!(E == 1 << E_LOG2);
 /// Marks "no start clip in this box".
 const NO_CLIP: i64 = i64::MIN;
+/// Entries of a branch: nodes live at depths `0..MAX_DEPTH`.
+const BRANCH: usize = MAX_DEPTH as usize + 1;
 /// First leaf hit by `ray`. O(nodes visited), no allocation; never fails.
 pub fn trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-    let mut p = Path::default();
-    trace_path(tree, ray, &mut p, stats)
+    if ray.misses() {
+        return None;
+    }
+    let setup = Setup::new(ray);
+    let seg = setup.root_seg(ray);
+    let state = setup.state(&seg);
+    if state == 0 {
+        return None;
+    }
+    match tree.root_child() {
+        Child::Empty => None,
+        Child::Leaf { leaf, kind } => Some(make_hit(ray, leaf, kind, CellBox::ROOT)),
+        Child::Node(_) => run(tree, ray, setup, 0, CellBox::ROOT, &seg, state, 0, None, stats),
+    }
 }
 
 /// As [`trace`], also filling `path` with the branch to the hit (left with
@@ -106,7 +128,7 @@ pub fn trace_path(tree: &Tree, ray: &IndexRay, path: &mut Path, stats: &mut Stat
     match tree.root_child() {
         Child::Empty => None,
         Child::Leaf { leaf, kind } => Some(make_hit(ray, leaf, kind, CellBox::ROOT)),
-        Child::Node(_) => walk(tree, ray, setup, 0, CellBox::ROOT, seg, state, path, 0, stats),
+        Child::Node(_) => run(tree, ray, setup, 0, CellBox::ROOT, &seg, state, 0, Some(path), stats),
     }
 }
 
@@ -140,16 +162,16 @@ pub fn trace_from(
     }
     path.nodes[..depth].copy_from_slice(&start.nodes[..depth]);
     path.cells[..depth].copy_from_slice(&start.cells[..depth]);
-    walk(
+    run(
         tree,
         ray,
         setup,
         start.nodes[depth],
         cell,
-        seg,
+        &seg,
         state,
-        path,
         depth,
+        Some(path),
         stats,
     )
 }
@@ -243,6 +265,18 @@ static SETUPS: [Setup; 24] = {
         i += 1;
     }
     out
+};
+
+/// Popcount of a byte, by table: the build targets baseline x86-64, where
+/// `count_ones` is a dozen instructions.
+static POPCOUNT: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = (i as u8).count_ones() as u8;
+        i += 1;
+    }
+    t
 };
 
 /// The [`octree_tables::category`] of a doubled local coordinate against
@@ -573,54 +607,146 @@ impl Setup {
     }
 }
 
-/// Depth-first, front-to-back walk below `node` (cell `cell`, state
-/// `state`, at path depth `depth`). Recursion measured faster than an
-/// explicit stack here: the call frames need no initialisation and hold
-/// only what is live. The depth is bounded by `MAX_DEPTH`.
-#[allow(clippy::too_many_arguments)] // Private; the arguments are the walk's whole state.
-fn walk(
+/// The walk's state shared by every level: the tree, the ray's setup, and
+/// the branch to the hit, filled on the way back up.
+struct Walker<'a> {
+    nodes: &'a [Node],
+    setup: &'static Setup,
+    visited: u64,
+    /// On a hit: the node at each depth of the branch ...
+    branch: [u32; BRANCH],
+    /// ... and the child taken there (the last one is the hit leaf).
+    kids: [u8; BRANCH],
+    /// On a hit: the number of branch entries, and the leaf.
+    len: usize,
+    leaf: u32,
+    kind: NodeKind,
+}
+
+impl Walker<'_> {
+    /// Child `c` of `n` is the hit leaf, `n` at `depth`.
+    #[cold]
+    fn hit(&mut self, n: &Node, c: u8, depth: usize) {
+        if let Child::Leaf { leaf, kind } = n.child(c) {
+            self.leaf = leaf;
+            self.kind = kind;
+        }
+        self.len = depth + 1;
+    }
+}
+
+/// Walk below `node` at `depth` (whose box lies at or after the ray's start
+/// by `seg.wo`) and turn the walker's branch into the hit and `path`.
+#[allow(clippy::too_many_arguments)] // Private; the arguments are the restart's whole state.
+fn run(
     tree: &Tree,
     ray: &IndexRay,
-    setup: &Setup,
+    setup: &'static Setup,
     node: u32,
     cell: CellBox,
-    seg: ClipSeg,
+    seg: &ClipSeg,
     state: u8,
-    path: &mut Path,
     depth: usize,
+    mut path: Option<&mut Path>,
     stats: &mut Stats,
 ) -> Option<Hit> {
-    stats.nodes_visited += 1;
-    let n = tree.node(node);
-    if state & n.child_mask() == 0 {
+    let mut w = Walker {
+        nodes: tree.nodes(),
+        setup,
+        visited: 0,
+        branch: [0; BRANCH],
+        kids: [0; BRANCH],
+        len: 0,
+        leaf: 0,
+        kind: NodeKind::BoundaryVoxel,
+    };
+    let found = if seg.wo == NO_CLIP {
+        walk(&mut w, node, &seg.seg, state, depth)
+    } else {
+        walk_clip(&mut w, node, seg, state, depth)
+    };
+    stats.nodes_visited += w.visited;
+    if !found {
         return None;
     }
-    let ord = child_order(state, setup.octant);
+    stats.leaves_tested += 1;
+    let mut cell = cell;
+    for k in depth..w.len {
+        if let Some(p) = path.as_deref_mut() {
+            p.nodes[k] = w.branch[k];
+            p.cells[k] = cell;
+        }
+        cell = cell.child(w.kids[k]);
+    }
+    if let Some(p) = path {
+        p.len = w.len as u8;
+    }
+    Some(make_hit(ray, w.leaf, w.kind, cell))
+}
+
+/// Depth-first, front-to-back walk below `node` (state `state`, at path
+/// depth `depth`), in a box wholly in front of the ray's start. Recursion
+/// measured faster than an explicit stack here: the call frames need no
+/// initialisation and hold only what is live. The depth is bounded by
+/// `MAX_DEPTH`.
+fn walk(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
+    w.visited += 1;
+    let n = &w.nodes[node as usize];
+    // Only the non-empty crossed children; a subset of a chain is a chain.
+    let ord = child_order(state & n.child_mask(), w.setup.octant);
     debug_assert!(ord.chain, "state byte {state:#010b} is not a chain: arithmetic error");
-    for &c in &ord.order[..ord.len as usize] {
-        match n.child(c) {
-            Child::Empty => {}
-            Child::Leaf { leaf, kind } => {
-                stats.leaves_tested += 1;
-                path.nodes[depth] = node;
-                path.cells[depth] = cell;
-                path.len = (depth + 1) as u8;
-                return Some(make_hit(ray, leaf, kind, cell.child(c)));
-            }
-            Child::Node(j) => {
-                let cs = setup.child_seg_clip(&seg, c);
-                let st = setup.state(&cs);
-                if st != 0
-                    && let Some(h) = walk(tree, ray, setup, j, cell.child(c), cs, st, path, depth + 1, stats)
-                {
-                    path.nodes[depth] = node;
-                    path.cells[depth] = cell;
-                    return Some(h);
-                }
-            }
+    for &c in ord.children() {
+        let bit = 1u8 << c;
+        if n.leaf_mask() & bit != 0 {
+            w.hit(n, c, depth);
+            w.branch[depth] = node;
+            w.kids[depth] = c;
+            return true;
+        }
+        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
+        let cs = w.setup.child_seg(seg, c);
+        let st = w.setup.state_fast(&cs);
+        debug_assert_ne!(st, 0, "a crossed child has crossed children");
+        if walk(w, j, &cs, st, depth + 1) {
+            w.branch[depth] = node;
+            w.kids[depth] = c;
+            return true;
         }
     }
-    None
+    false
+}
+
+/// As [`walk`], in a box that holds the ray's start; children in front of
+/// the start continue with [`walk`].
+fn walk_clip(w: &mut Walker, node: u32, seg: &ClipSeg, state: u8, depth: usize) -> bool {
+    w.visited += 1;
+    let n = &w.nodes[node as usize];
+    let ord = child_order(state & n.child_mask(), w.setup.octant);
+    debug_assert!(ord.chain, "state byte {state:#010b} is not a chain: arithmetic error");
+    for &c in ord.children() {
+        let bit = 1u8 << c;
+        if n.leaf_mask() & bit != 0 {
+            w.hit(n, c, depth);
+            w.branch[depth] = node;
+            w.kids[depth] = c;
+            return true;
+        }
+        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
+        let cs = w.setup.child_seg_clip(seg, c);
+        let found = if cs.wo == NO_CLIP {
+            let st = w.setup.state_fast(&cs.seg);
+            st != 0 && walk(w, j, &cs.seg, st, depth + 1)
+        } else {
+            let st = w.setup.state_direct(&cs);
+            st != 0 && walk_clip(w, j, &cs, st, depth + 1)
+        };
+        if found {
+            w.branch[depth] = node;
+            w.kids[depth] = c;
+            return true;
+        }
+    }
+    false
 }
 
 /// A hit on `cell`, with the entry parameter.
@@ -815,7 +941,7 @@ mod tests {
                 for _ in 0..20000 {
                     let mut pick = || {
                         let r = rng(&mut seed);
-                        if r % 3 == 0 {
+                        if r.is_multiple_of(3) {
                             picks[(r >> 8) as usize % picks.len()]
                         } else {
                             ((r >> 8) % (3 * E as u64)) as i64 - E
