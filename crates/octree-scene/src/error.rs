@@ -45,6 +45,18 @@ pub enum SceneErrorKind {
         /// What is wrong.
         message: String,
     },
+    /// A data file named by the scene cannot be used: it is malformed, or
+    /// a value the scene gives does not fit it (an isovalue outside the
+    /// data range, a clip box that misses the grid).
+    Data {
+        /// The scene file.
+        file: String,
+        /// The field that named the data or the value, e.g.
+        /// `source.Ocean.iso` or `source.Volume.file.Nifti`.
+        field: String,
+        /// The importer's error (it names the data file).
+        source: octree_sources::Error,
+    },
     /// Building the tree failed.
     Build {
         /// The scene file.
@@ -93,6 +105,7 @@ impl fmt::Display for SceneError {
                 }
             }
             SceneErrorKind::Invalid { file, field, message } => write!(f, "{file}: field `{field}`: {message}"),
+            SceneErrorKind::Data { file, field, source } => write!(f, "{file}: field `{field}`: {source}"),
             SceneErrorKind::Build { file, message } => write!(f, "{file}: cannot build the tree: {message}"),
         }
     }
@@ -102,6 +115,7 @@ impl std::error::Error for SceneError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match &self.kind {
             SceneErrorKind::Io { source, .. } => Some(source),
+            SceneErrorKind::Data { source, .. } => Some(source),
             _ => None,
         }
     }

@@ -7,6 +7,8 @@
 //!
 //! Not here: checking values (see `Scene::check`), building (see `lib`).
 
+use std::path::PathBuf;
+
 use serde::{Deserialize, Serialize};
 
 /// A whole scene file: `Scene( ... )`.
@@ -46,6 +48,12 @@ pub struct SceneDef {
     /// The image size.
     #[serde(default)]
     pub image: ImageDef,
+    /// Keep only the part of the source inside this box. The scene box is
+    /// then fitted to the clipped bounds without `margin`, so clip faces on
+    /// its longest axis (all six for a cube) lie on the scene box and full
+    /// cells there become boundary terms.
+    #[serde(default)]
+    pub clip: Option<ClipDef>,
 }
 
 /// The geometry of a scene. New kinds of source (data importers) are added
@@ -61,6 +69,252 @@ pub enum Source {
     Box(BoxDef),
     /// The union of other sources.
     Union(Vec<Source>),
+    /// A molecule from a PDB file: van der Waals spheres, CPK colours.
+    Molecule(MoleculeDef),
+    /// An isosurface of the Levitus ocean climatology (netCDF-3).
+    Ocean(OceanDef),
+    /// An isosurface of a NIfTI-1 or raw volume.
+    Volume(VolumeDef),
+    /// An isosurface of the synthetic CT phantom (Hounsfield units).
+    CtPhantom(CtPhantomDef),
+    /// Terrain from a 16-bit heightmap with a texture, and buildings from
+    /// GeoJSON footprints, each part at its own depth.
+    City(CityDef),
+    /// A boolean combination of two sources, built as two volume trees and
+    /// combined node by node (`octree_core::combine`). Only at the top of
+    /// `source` or inside another `Csg`.
+    Csg(CsgDef),
+}
+
+/// `(path: "1a28.pdb.gz", colour: None)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Molecule", deny_unknown_fields)]
+pub struct MoleculeDef {
+    /// A PDB file, plain or gzipped; relative to the scene file's folder.
+    pub path: PathBuf,
+    /// One colour for every atom, or `None` for CPK colours by element.
+    #[serde(default)]
+    pub colour: Option<[u8; 3]>,
+}
+
+/// Which side of the isovalue is solid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SideDef {
+    /// Values above the isovalue are solid.
+    #[default]
+    Above,
+    /// Values below the isovalue are solid.
+    Below,
+}
+
+/// A box in world units: `(min: (x, y, z), max: (x, y, z))`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Clip", deny_unknown_fields)]
+pub struct ClipDef {
+    /// Lowest corner.
+    pub min: [f64; 3],
+    /// Highest corner; above `min` on every axis.
+    pub max: [f64; 3],
+}
+
+/// A quantity of the Levitus climatology.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OceanField {
+    /// Temperature, degrees C.
+    T,
+    /// Speed of sound, m/s (Mackenzie 1981, from T, S and depth).
+    V,
+    /// Salinity, practical salinity units.
+    S,
+}
+
+/// A longitude/latitude window: `(lon: (126.5, 142.5), lat: (32.5, 52.5))`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Region", deny_unknown_fields)]
+pub struct RegionDef {
+    /// Westmost and eastmost sample longitude, degrees east.
+    pub lon: (f64, f64),
+    /// Southmost and northmost sample latitude, degrees north.
+    pub lat: (f64, f64),
+}
+
+/// `(path: "levitus.nc", field: T, iso: 10.0, ...)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Ocean", deny_unknown_fields)]
+pub struct OceanDef {
+    /// A Levitus netCDF-3 file; relative to the scene file's folder.
+    pub path: PathBuf,
+    /// Temperature, sound speed or salinity.
+    pub field: OceanField,
+    /// The isovalue, in the field's units; inside the field's range in the
+    /// region.
+    pub iso: f64,
+    /// Which side is solid.
+    #[serde(default)]
+    pub side: SideDef,
+    /// Colour of the surface.
+    #[serde(default = "default_colour")]
+    pub colour: [u8; 3],
+    /// The window to read; `None` is the Sea of Japan (126.5..142.5 E,
+    /// 32.5..52.5 N).
+    #[serde(default)]
+    pub region: Option<RegionDef>,
+    /// World height of one of the 20 standard levels (world x and y are
+    /// degrees of latitude).
+    #[serde(default = "default_level_height")]
+    pub level_height: f64,
+    /// Catmull-Rom refinement of the 1-degree grid per axis, 1..=16; `None`
+    /// picks it from the depth (1 up to depth 6, then 2, 4, 8).
+    #[serde(default)]
+    pub refine: Option<u32>,
+    /// Keep only the part inside this world box; its faces become surface.
+    #[serde(default)]
+    pub clip: Option<ClipDef>,
+}
+
+/// Where a volume's samples come from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum VolumeFile {
+    /// A NIfTI-1 file (`.nii` or `.nii.gz`).
+    Nifti(PathBuf),
+    /// A raw file of samples with the given layout.
+    Raw(RawDef),
+}
+
+/// Element types of raw volumes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ElementDef {
+    /// Unsigned 8-bit.
+    U8,
+    /// Signed 16-bit.
+    I16,
+    /// Unsigned 16-bit.
+    U16,
+    /// 32-bit float.
+    F32,
+}
+
+/// Byte orders of raw volumes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ByteOrderDef {
+    /// Least significant byte first.
+    #[default]
+    Little,
+    /// Most significant byte first.
+    Big,
+}
+
+/// `(path: "ct.raw", dims: (64, 64, 64), type: I16, byte_order: Big, spacing: (1, 1, 1))`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Raw", deny_unknown_fields)]
+pub struct RawDef {
+    /// The file (gzipped or not); relative to the scene file's folder.
+    pub path: PathBuf,
+    /// Samples per axis, x fastest; each at least 2.
+    pub dims: [usize; 3],
+    /// Element type.
+    #[serde(rename = "type")]
+    pub element: ElementDef,
+    /// Byte order of multi-byte elements.
+    #[serde(default)]
+    pub byte_order: ByteOrderDef,
+    /// World distance between samples per axis, > 0.
+    #[serde(default = "default_spacing")]
+    pub spacing: [f64; 3],
+    /// Bytes to skip at the start of the file.
+    #[serde(default)]
+    pub header_bytes: usize,
+}
+
+/// `(file: Nifti("head.nii.gz"), iso: 40, ...)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Volume", deny_unknown_fields)]
+pub struct VolumeDef {
+    /// The samples.
+    pub file: VolumeFile,
+    /// The isovalue, in the file's units (NIfTI scaling applied).
+    pub iso: f64,
+    /// Which side is solid.
+    #[serde(default)]
+    pub side: SideDef,
+    /// Colour of the surface.
+    #[serde(default = "default_colour")]
+    pub colour: [u8; 3],
+    /// Keep only the part inside this world box; its faces become surface.
+    #[serde(default)]
+    pub clip: Option<ClipDef>,
+}
+
+/// `(samples: 160, iso: 300)`: the phantom covers 320 mm centred on the
+/// origin, world units millimetres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "CtPhantom", deny_unknown_fields)]
+pub struct CtPhantomDef {
+    /// Samples per axis, 2..=512.
+    #[serde(default = "default_ct_samples")]
+    pub samples: usize,
+    /// The isovalue in Hounsfield units (air -1000, soft tissue 40, bone 700).
+    pub iso: f64,
+    /// Which side is solid.
+    #[serde(default)]
+    pub side: SideDef,
+    /// Colour of the surface.
+    #[serde(default = "default_colour")]
+    pub colour: [u8; 3],
+    /// Keep only the part inside this world box; its faces become surface.
+    #[serde(default)]
+    pub clip: Option<ClipDef>,
+}
+
+/// `(terrain: "terrain.json", heightmap: "heightmap.png", texture: Some(..), buildings: Some(..), ...)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "City", deny_unknown_fields)]
+pub struct CityDef {
+    /// JSON with the heightmap's `extent` `[xmin, ymin, xmax, ymax]` and
+    /// `height_range` `[lo, hi]` (world heights of PNG values 0 and 65535).
+    pub terrain: PathBuf,
+    /// A 16-bit grayscale PNG, row 0 = north.
+    pub heightmap: PathBuf,
+    /// An RGB PNG draped over the extent; `None` paints it `colour`.
+    #[serde(default)]
+    pub texture: Option<PathBuf>,
+    /// GeoJSON footprints with a numeric `height` each; `None` for none.
+    #[serde(default)]
+    pub buildings: Option<PathBuf>,
+    /// Terrain colour without a texture.
+    #[serde(default = "default_colour")]
+    pub colour: [u8; 3],
+    /// Depth limit away from buildings; `None` is the scene's `depth`.
+    #[serde(default)]
+    pub terrain_depth: Option<u8>,
+    /// Depth limit at building walls and roofs; `None` is the scene's `depth`.
+    #[serde(default)]
+    pub building_depth: Option<u8>,
+}
+
+/// Boolean operations of `Csg`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OpDef {
+    /// A or B.
+    Union,
+    /// A and B.
+    Intersection,
+    /// A without B.
+    Difference,
+    /// A or B but not both.
+    Xor,
+}
+
+/// `(op: Difference, a: Sphere(..), b: Box(..))`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Csg", deny_unknown_fields)]
+pub struct CsgDef {
+    /// The operation.
+    pub op: OpDef,
+    /// The left operand.
+    pub a: Box<Source>,
+    /// The right operand.
+    pub b: Box<Source>,
 }
 
 /// A ball: `(centre: (x, y, z), radius: r, colour: (r, g, b))`.
@@ -216,6 +470,15 @@ fn default_background() -> [u8; 3] {
 }
 fn default_colour() -> [u8; 3] {
     [200, 200, 200]
+}
+fn default_level_height() -> f64 {
+    0.42
+}
+fn default_spacing() -> [f64; 3] {
+    [1.0; 3]
+}
+fn default_ct_samples() -> usize {
+    160
 }
 fn default_normal() -> Option<NormalDef> {
     Some(NormalDef::Oct16)
