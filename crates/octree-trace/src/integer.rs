@@ -54,10 +54,11 @@
 //! The paper computes them from three projections: in the two planes that
 //! contain the main axis (`uw`, `vw`), the candidates follow from where
 //! `A`, the mean `M` and `B` lie against the box's planes: their categories
-//! (`octree_tables::category`, computed here branch-free from the bits)
-//! index `octree_tables::projection_candidates`, no multiplication; each
-//! setup holds that table for its mirroring with the quarters already turned
-//! into children, derived from it at compile time. In the `uv` plane a
+//! (`octree_tables::category`) index `octree_tables::projection_candidates`,
+//! no multiplication. Here each setup holds that table for its mirroring,
+//! derived from it at compile time, with the quarters already turned into
+//! children and indexed by the points' *ranks* (`floor + ceil` of `x / E`,
+//! two shifts) so that the categories' comparisons and clamps fold into it. In the `uv` plane a
 //! quarter is crossed when the ray's parameter intervals inside its `u` half
 //! and its `v` half overlap: the quarter's upper-left corner lies above the
 //! line and its lower-right corner below it. The side of every lattice point
@@ -238,13 +239,13 @@ struct Setup {
     octant: u8,
     /// Original child index -> local halves `hu | hv << 1 | hw << 2`.
     halves: [u8; 8],
-    /// The `uw` projection: `cat(U0) * 49 + cat(UM) * 7 + cat(U1)` -> the
-    /// candidate children, i.e. `octree_tables::projection_candidates` for
-    /// this setup's `(mu, mw)` with each quarter turned into its two
-    /// children (derived from the table at compile time).
-    tab_u: [u8; 343],
+    /// The `uw` projection: [`tri`] of `(U0, UM, U1)` -> the candidate
+    /// children, i.e. `octree_tables::projection_candidates` for this
+    /// setup's `(mu, mw)` at the triple's categories, each quarter turned
+    /// into its two children (derived from the table at compile time).
+    tab_u: [u8; TRI],
     /// The same for the `vw` projection (`mv`, `mw`).
-    tab_v: [u8; 343],
+    tab_v: [u8; TRI],
     /// `uv` quarter mask (bit `hv * 2 + hu`) -> the children in those quarters.
     uv_children: [u8; 16],
     /// 1 when the upper-left corner test of a `uv` quarter admits equality
@@ -279,20 +280,50 @@ static POPCOUNT: [u8; 256] = {
     t
 };
 
-/// The [`octree_tables::category`] of a doubled local coordinate against
-/// the planes `{0, E, 2E}`, read off its bits: `x >> 28` is the gap
-/// `floor(x / E)`, the low bits say whether `x` lies on a plane. Exact for
-/// every `i64` (tested against `category`); branch-free.
+/// The *rank* of a doubled local coordinate: `floor(x / E) + ceil(x / E)`,
+/// two shifts. It counts the planes of the lattice `E Z` at or below `x`
+/// plus those below it, so it tells apart every gap and every plane, and
+/// the [`octree_tables::category`] against `{0, E, 2E}` is
+/// `clamp(rank + 1, 0, 6)` (tested against `category`).
 #[inline(always)]
-fn cat(x: i64) -> usize {
-    let on_plane = (x & (E - 1) == 0) as i64;
-    (2 * (x >> E_LOG2) + 2 - on_plane).clamp(0, 6) as usize
+fn rank(x: i64) -> i64 {
+    (x >> E_LOG2) + ((x + (E - 1)) >> E_LOG2)
 }
 
-/// Index of a projection's category triple in [`Setup::tab_u`].
+/// The lowest rank `state_fast` meets: points lie within `[-6E, 8E]`.
+const RANK_MIN: i64 = -12;
+/// Entries of a projection table: the lowest rank of a triple (29 values)
+/// times the rank steps `UM - U0` and `U1 - UM` (0..=6 each, as
+/// `U1 - U0 <= 6E`).
+const TRI: usize = 29 * 49;
+
+/// Index of the triple `(x0, xm, x1)` (`x0 <= xm <= x1` in `[-6E, 8E]`,
+/// `x1 - x0 <= 6E`) in [`Setup::tab_u`]: `49 (r0 - RANK_MIN) + 7 (rm - r0) +
+/// (r1 - rm)`. No clamping: the table holds the clamp.
 #[inline(always)]
-fn cat3(x0: i64, xm: i64, x1: i64) -> usize {
-    (cat(x0) * 7 + cat(xm)) * 7 + cat(x1)
+fn tri(x0: i64, xm: i64, x1: i64) -> usize {
+    let (r0, rm, r1) = (rank(x0), rank(xm), rank(x1));
+    (42 * r0 + 6 * rm + r1 - 49 * RANK_MIN) as usize
+}
+
+/// The category of a rank: `clamp(rank + 1, 0, 6)`.
+const fn rank_category(r: i64) -> usize {
+    let c = r + 1;
+    if c < 0 {
+        0
+    } else if c > 6 {
+        6
+    } else {
+        c as usize
+    }
+}
+
+/// The categories of [`tri`]'s index `i`.
+const fn tri_categories(i: usize) -> (usize, usize, usize) {
+    let r0 = (i / 49) as i64 + RANK_MIN;
+    let rm = r0 + (i / 7 % 7) as i64;
+    let r1 = rm + (i % 7) as i64;
+    (rank_category(r0), rank_category(rm), rank_category(r1))
 }
 
 impl Setup {
@@ -353,11 +384,11 @@ impl Setup {
             c += 1;
         }
         let (mu, mv, mw) = (mirror[0] as usize, mirror[1] as usize, mirror[2] as usize);
-        let mut tab_u = [0u8; 343];
-        let mut tab_v = [0u8; 343];
+        let mut tab_u = [0u8; TRI];
+        let mut tab_v = [0u8; TRI];
         let mut i = 0;
-        while i < 343 {
-            let (c0, cm, c1) = (i / 49, i / 7 % 7, i % 7);
+        while i < TRI {
+            let (c0, cm, c1) = tri_categories(i);
             tab_u[i] = cand_uw[PROJECTION_CANDIDATES[mu][mw][c0][cm][c1] as usize];
             tab_v[i] = cand_vw[PROJECTION_CANDIDATES[mv][mw][c0][cm][c1] as usize];
             i += 1;
@@ -483,15 +514,16 @@ impl Setup {
     /// Bounds (doubled local units, slope `s <= 3`): every box it is called
     /// on either is the root (points within `[-2E, 4E]`), or is crossed, or
     /// passed `seg_for`'s check; in each case the points lie within
-    /// `[-6E, 8E]` and `|U1 - U0| <= 6E`, so `|E - UM| * |dV| <= 42 E^2 <
-    /// 2^62`, `K` below is under `2^63` and every sum formed with `E dU`,
-    /// `E dV` (under `2^60`) stays in `i64`.
+    /// `[-6E, 8E]` and `|U1 - U0| <= 6E`, so [`tri`] indexes the tables,
+    /// `|E - UM| * |dV| <= 42 E^2 < 2^62`, `|K| <= 84 E^2 < 2^62.4` and every
+    /// difference formed with `E dU`, `E dV` (under `2^59.6` together) stays
+    /// below `2^63`.
     #[inline]
     fn state_fast(&self, s: &Seg) -> u8 {
         // Doubled local coordinates: the box is [0, 2E] with middle plane E.
         let (u0, um, u1) = (2 * s.a[0], s.a[0] + s.b[0], 2 * s.b[0]);
         let (v0, vm, v1) = (2 * s.a[1], s.a[1] + s.b[1], 2 * s.b[1]);
-        let cand = self.tab_u[cat3(u0, um, u1)] & self.tab_v[cat3(v0, vm, v1)];
+        let cand = self.tab_u[tri(u0, um, u1)] & self.tab_v[tri(v0, vm, v1)];
         // The uv projection. A quarter holding a candidate already has its u
         // interval and its v interval meeting the slab (that is what the uw
         // and vw projections checked), so by Helly in 1D it is crossed iff
@@ -512,10 +544,11 @@ impl Setup {
         let (p, q) = (dv << E_LOG2, du << E_LOG2);
         let k1 = k - self.closed_ul;
         let k2 = k + self.closed_lr;
-        let m = ((k1 < p) & (k2 > -q)) as usize
-            | (((k1 < 0) & (k2 > -(p + q))) as usize) << 1
-            | (((k1 < p + q) & (k2 > 0)) as usize) << 2
-            | (((k1 < q) & (k2 > -p)) as usize) << 3;
+        // Both conditions of a quarter at once: the sign bit of the AND of
+        // two differences that are negative exactly when each holds.
+        let pq = p + q;
+        let sign = |x: i64, y: i64| ((x & y) as u64 >> 63) as usize;
+        let m = sign(k1 - p, -q - k2) | sign(k1, -pq - k2) << 1 | sign(k1 - pq, -k2) << 2 | sign(k1 - q, -p - k2) << 3;
         cand & self.uv_children[m]
     }
 
@@ -895,22 +928,42 @@ mod tests {
         z ^ (z >> 31)
     }
 
-    /// The branch-free category equals the table crate's, on and around
-    /// every plane and far away.
+    /// The categories the projection tables are built with equal the table
+    /// crate's, on and around every plane of the range and between.
     #[test]
-    fn cat_equals_category() {
+    fn rank_gives_the_category() {
         let mut seed = 3u64;
-        let mut xs = vec![i64::MIN, i64::MIN + 1, i64::MAX, i64::MAX - 1];
-        for p in -20..=20i64 {
+        let mut xs = Vec::new();
+        for p in -6..=8i64 {
             for d in -2..=2 {
                 xs.push(p * E + d);
             }
         }
         for _ in 0..100_000 {
-            xs.push((rng(&mut seed) % (40 * E as u64)) as i64 - 20 * E);
+            xs.push((rng(&mut seed) % (14 * E as u64)) as i64 - 6 * E);
         }
-        for x in xs {
-            assert_eq!(cat(x), octree_tables::category(x, E) as usize, "x = {x}");
+        xs.retain(|x| (-6 * E..=8 * E).contains(x));
+        for &x in &xs {
+            let c = (rank(x) + 1).clamp(0, 6);
+            assert_eq!(c, octree_tables::category(x, E) as i64, "x = {x}");
+            assert!(rank(x) >= RANK_MIN);
+        }
+        // Every triple `state_fast` forms, (2A, A + B, 2B) with A, B in
+        // [-3E, 4E] and 0 <= B - A <= 3E, indexes the table, with the three
+        // categories.
+        for _ in 0..200_000 {
+            let a = xs[rng(&mut seed) as usize % xs.len()] / 2 + (rng(&mut seed) % 3) as i64 - 1;
+            let d = match rng(&mut seed) % 4 {
+                0 => (rng(&mut seed) % 7) as i64 * E / 2,
+                _ => (rng(&mut seed) % (3 * E as u64 + 1)) as i64,
+            };
+            let a = a.clamp(-3 * E, 4 * E);
+            let b = (a + d).min(4 * E);
+            let (x0, xm, x1) = (2 * a, a + b, 2 * b);
+            let i = tri(x0, xm, x1);
+            assert!(i < TRI, "{x0} {xm} {x1}");
+            let cat = |x: i64| octree_tables::category(x, E) as usize;
+            assert_eq!(tri_categories(i), (cat(x0), cat(xm), cat(x1)), "{x0} {xm} {x1}");
         }
     }
 
