@@ -23,6 +23,7 @@ pub mod coherent;
 pub mod compare;
 pub mod direct;
 pub mod error;
+pub mod lod;
 mod math;
 pub mod output;
 pub mod render;
@@ -34,6 +35,7 @@ pub use coherent::{Coherence, CoherentSchedule};
 pub use compare::{Comparison, compare, compare_rgb};
 pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
+pub use lod::{LodSchedule, NODE_ID, shade_node};
 pub use output::{write_atomic, write_depth, write_ids, write_png};
 pub use render::{FrameStats, RenderOptions, RenderProgress, RenderedFrame, render, render_with_progress};
 pub use schedule::{
