@@ -1,5 +1,6 @@
 //! Traces primary rays at a depth-9 sphere many times, for profilers
-//! (`perf record`, `valgrind --tool=callgrind`). Prints ns per ray.
+//! (`perf record`, `valgrind --tool=callgrind`). Prints ns per ray: the
+//! mean, and the best repetition by wall clock and by time on the CPU.
 //! Usage: `cargo run --release -p octree-trace --example profile [integer|float] [depth]`.
 //! `REPS` (default 20) sets the repetitions; instructions per ray are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * 65536)` under `valgrind --tool=callgrind`.
@@ -46,9 +47,17 @@ fn main() {
     let start = std::time::Instant::now();
     let mut hits = 0;
     let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
+    // The best repetition by wall clock and by time on the CPU (the
+    // scheduler's count, immune to waiting on a busy machine).
+    let (mut best_wall, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..reps {
+        let (t0, c0) = (std::time::Instant::now(), on_cpu_ns());
         for r in &rays {
             hits += f(&tree, r, &mut st).is_some() as u64;
+        }
+        best_wall = best_wall.min(t0.elapsed().as_nanos() as f64);
+        if let (Some(c0), Some(c1)) = (c0, on_cpu_ns()) {
+            best_cpu = best_cpu.min((c1 - c0) as f64);
         }
     }
     if reps == 0 {
@@ -57,10 +66,20 @@ fn main() {
         println!("{which} depth {depth}: 0 reps");
         return;
     }
-    let ns = start.elapsed().as_nanos() as f64 / (reps * rays.len()) as f64;
+    let n = rays.len() as f64;
+    let ns = start.elapsed().as_nanos() as f64 / (reps as f64 * n);
     println!(
-        "{which} depth {depth}: {ns:.0} ns/ray, {:.1} nodes/ray, {} hits/rep",
-        st.nodes_visited as f64 / (reps * rays.len()) as f64,
-        hits / reps as u64
+        "{which} depth {depth}: {ns:.0} ns/ray, {:.1} nodes/ray, {} hits/rep; best rep {:.0} ns/ray wall, {:.0} on CPU",
+        st.nodes_visited as f64 / (reps as f64 * n),
+        hits / reps as u64,
+        best_wall / n,
+        best_cpu / n,
     );
+}
+
+/// This thread's time on a CPU so far, ns (Linux `schedstat`); `None`
+/// elsewhere.
+fn on_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
 }
