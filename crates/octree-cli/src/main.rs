@@ -145,6 +145,13 @@ struct RenderArgs {
     /// Write the hit leaf index per pixel: raw little-endian u32, row-major from the top-left, 4294967295 for a miss.
     #[arg(long, value_name = "FILE")]
     id_out: Option<PathBuf>,
+    /// Level of detail: stop descending at nodes smaller than PIXELS on screen and shade them from their
+    /// aggregates (built on load when missing); 0 = exact. Replaces --schedule.
+    #[arg(long, value_name = "PIXELS", default_value_t = 0.0)]
+    lod: f64,
+    /// Render the tree truncated to depth D (nodes at D become leaves carrying their aggregates).
+    #[arg(long, value_name = "D")]
+    max_depth: Option<u8>,
 }
 
 #[derive(clap::Args, Debug)]

@@ -52,13 +52,28 @@ fn ray_cast(
 
 pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     let threads = resolve_threads(a.threads);
-    let loaded = input::load(a.scene.as_deref(), a.width, a.height, threads)?;
+    let mut loaded = input::load(a.scene.as_deref(), a.width, a.height, threads)?;
+    if a.lod < 0.0 || !a.lod.is_finite() {
+        return Err(CliError(format!("--lod {}: must be finite and >= 0", a.lod)));
+    }
+    if (a.lod > 0.0 || a.max_depth.is_some()) && loaded.tree.aggregates().is_none() {
+        // One copy for the pass; aggregates add at most 16 bytes per node.
+        loaded.tree = loaded.tree.clone().with_aggregates(octree_core::ColourFilter::Mean);
+    }
+    if let Some(d) = a.max_depth {
+        loaded.tree = loaded.tree.truncated(d);
+    }
     let coherent = |kind| CoherentSchedule::new(kind, a.spacing, a.colour_tolerance);
     let schedule: Box<dyn Schedule> = match a.schedule {
         ScheduleArg::Full => Box::new(FullSchedule),
         ScheduleArg::Linear => Box::new(coherent(Coherence::Linear)),
         ScheduleArg::Area => Box::new(coherent(Coherence::Area)),
         ScheduleArg::Exact => Box::new(coherent(Coherence::Exact)),
+    };
+    let schedule: Box<dyn Schedule> = if a.lod > 0.0 {
+        Box::new(octree_render::LodSchedule { threshold: a.lod })
+    } else {
+        schedule
     };
     let opts = RenderOptions {
         threads,
