@@ -518,7 +518,7 @@ impl Setup {
     /// `|E - UM| * |dV| <= 42 E^2 < 2^62`, `|K| <= 84 E^2 < 2^62.4` and every
     /// difference formed with `E dU`, `E dV` (under `2^59.6` together) stays
     /// below `2^63`.
-    #[inline]
+    #[inline(always)]
     fn state_fast(&self, s: &Seg) -> u8 {
         // Doubled local coordinates: the box is [0, 2E] with middle plane E.
         let (u0, um, u1) = (2 * s.a[0], s.a[0] + s.b[0], 2 * s.b[0]);
