@@ -1,7 +1,7 @@
 //! # octree-cli
 //!
 //! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
-//! `trace` and `export-leaves`. `trace` and `export-leaves` print the
+//! `trace`, `export-leaves` and `csg`. `trace` and `export-leaves` print the
 //! line formats that black-box exactness checks rely on; they must not
 //! change.
 //!
@@ -12,6 +12,7 @@
 //! calls the libraries and formats their results).
 #![forbid(unsafe_code)]
 
+mod csg_cmd;
 mod error;
 mod input;
 mod progress;
@@ -77,6 +78,17 @@ enum Command {
         X Y Z are the integer cell coordinates at the leaf's depth, KIND as for `octree trace`."
     )]
     ExportLeaves(ExportArgs),
+    /// Combine two volume trees: union, intersection, difference or xor.
+    #[command(
+        long_about = "Combine two built volume trees with a boolean operation, node by node \
+        (no re-voxelising), and write the result as an .oct file (written to a temporary file and renamed).\n\n\
+        A and B must be volume trees (`octree build SCENE.ron --form volume`, or `form: Volume` in the scene) \
+        in the same frame: scenes with the same `scene_box` (and `margin`) share one. Their channels must \
+        match (a palette against RGB colours is accepted). The result has the depth of the deeper tree; \
+        difference is A with B cut away, xor is (A - B) + (B - A). A precomputed diffuse channel is reset \
+        to zero. Shows a spinner on a terminal."
+    )]
+    Csg(CsgArgs),
 }
 
 /// Pixel schedules that `--schedule` accepts.
@@ -154,6 +166,39 @@ struct RenderArgs {
     max_depth: Option<u8>,
 }
 
+/// Boolean operations for `octree csg`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum OpArg {
+    /// Cells in A or B.
+    Union,
+    /// Cells in A and B.
+    Intersection,
+    /// Cells in A but not in B (B's surface becomes a cut surface of A).
+    Difference,
+    /// Cells in exactly one of A and B.
+    Xor,
+}
+
+#[derive(clap::Args, Debug)]
+struct CsgArgs {
+    /// The operation.
+    #[arg(value_enum)]
+    op: OpArg,
+    /// The left operand: a volume-form .oct tree.
+    a: PathBuf,
+    /// The right operand: a volume-form .oct tree in the same frame.
+    b: PathBuf,
+    /// Output .oct file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Form of the result: volume (combine it further) or shell (render it).
+    #[arg(long, value_enum, default_value_t = FormArg::Volume)]
+    form: FormArg,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(clap::Args, Debug)]
 struct BuildArgs {
     /// The .ron scene file.
@@ -214,6 +259,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Info(a) => tree_cmds::info(&a),
         Command::Trace(a) => trace_cmd::run(&a),
         Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
+        Command::Csg(a) => csg_cmd::run(&a),
     }
 }
 

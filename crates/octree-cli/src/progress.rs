@@ -13,3 +13,14 @@ pub fn bar(label: &str, len: u64) -> ProgressBar {
     pb.set_message(label.to_string());
     pb
 }
+
+/// A spinner labelled `label`, for steps without a known length.
+pub fn spinner(label: &str) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    let style = ProgressStyle::with_template("{msg:>9} {spinner} {elapsed_precise}")
+        .unwrap_or_else(|_| ProgressStyle::default_spinner());
+    pb.set_style(style);
+    pb.set_message(label.to_string());
+    pb.enable_steady_tick(std::time::Duration::from_millis(100));
+    pb
+}

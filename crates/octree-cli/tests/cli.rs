@@ -296,13 +296,17 @@ fn trace_prints_the_exact_format() {
 fn help_on_every_subcommand() {
     let d = temp_dir("help");
     let top = ok(&d, &["--help"]);
-    for sub in ["render", "build", "info", "trace", "export-leaves"] {
+    for sub in ["render", "build", "info", "trace", "export-leaves", "csg"] {
         assert!(top.contains(sub), "{top}");
         let h = ok(&d, &[sub, "--help"]);
         assert!(h.contains("Usage: octree"), "{sub}: {h}");
     }
     assert!(ok(&d, &["trace", "--help"]).contains("hit DEPTH X Y Z KIND T"));
     assert!(ok(&d, &["render", "--help"]).contains("little-endian f32"));
+    let csg = ok(&d, &["csg", "--help"]);
+    for word in ["union", "intersection", "difference", "xor", "volume", "scene_box"] {
+        assert!(csg.contains(word), "csg --help lacks {word}: {csg}");
+    }
 }
 
 #[test]
@@ -402,4 +406,186 @@ fn bad_input_fails_cleanly() {
     let o = octree(&d, &["render", "--schedule", "sideways"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("sideways"));
+}
+
+/// A ball in the unit scene box, volume form: with `scene_box` and the
+/// default margin the frame is [-0.01, 1.01]^3 whatever the source.
+const CSG_BALL: &str = r#"Scene(
+    source: Sphere((centre: (0.5, 0.5, 0.5), radius: 0.4, colour: (200, 40, 40))),
+    depth: 5,
+    form: Volume,
+    scene_box: Some((min: (0, 0, 0), max: (1, 1, 1))),
+    camera: (eye: (2.5, 2.0, 3.0), target: (0.5, 0.5, 0.5)),
+    image: (width: 32, height: 24),
+)
+"#;
+
+/// A box over the upper half in x (x = 0.5 is integer 8192: a cell boundary).
+fn csg_box() -> String {
+    CSG_BALL.replace(
+        "Sphere((centre: (0.5, 0.5, 0.5), radius: 0.4, colour: (200, 40, 40)))",
+        "Box((min: (0.5, 0.0, 0.0), max: (1.0, 1.0, 1.0), colour: (40, 40, 200)))",
+    )
+}
+
+/// Leaves of `tree` as (depth, x, kind) from `export-leaves`.
+fn leaves_x(dir: &Path, tree: &str) -> Vec<(u32, u32, String)> {
+    ok(dir, &["export-leaves", tree])
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(' ').collect();
+            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[4].to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn csg_combines_volume_trees() {
+    let d = temp_dir("csg");
+    write(&d, "ball.ron", CSG_BALL);
+    write(&d, "box.ron", &csg_box());
+    ok(&d, &["build", "ball.ron", "-o", "ball.oct"]);
+    ok(&d, &["build", "box.ron", "-o", "box.oct"]);
+    let mut leaves = std::collections::HashMap::new();
+    for op in ["union", "intersection", "difference", "xor"] {
+        let out_name = format!("{op}.oct");
+        let out = ok(&d, &["csg", op, "ball.oct", "box.oct", "-o", &out_name]);
+        assert!(
+            out.contains(&format!("ball.oct {op} box.oct -> {op}.oct")) && out.contains("volume form"),
+            "{out}"
+        );
+        let v: serde_json::Value = serde_json::from_str(&ok(&d, &["info", &out_name, "--json"])).unwrap();
+        assert_eq!(v["form"], "volume");
+        assert_eq!(v["depth"], 5);
+        assert!(v["nodes"]["boundary_voxel"].as_u64().unwrap() > 100, "{op}: {v}");
+        leaves.insert(op, leaves_x(&d, &out_name));
+    }
+    // In cells of 1/32 of the scene box: x = 0.5 is the start of cell 16.
+    let x_range = |op: &str| {
+        let l = &leaves[op];
+        let lo = l.iter().map(|(dep, x, _)| x << (5 - dep)).min().unwrap();
+        let hi = l.iter().map(|(dep, x, _)| (x + 1) << (5 - dep)).max().unwrap();
+        (lo, hi)
+    };
+    // The ball covers cells 3..29 in x; the box 16..32 (its face at 1.0 lies in cell 31).
+    assert_eq!(x_range("difference").1, 17, "only the cut layer reaches past x = 0.5");
+    assert_eq!(x_range("intersection").0, 16);
+    assert_eq!(x_range("union"), (3, 32));
+    assert_eq!(x_range("xor"), (3, 32));
+    // Difference leaves cut surfaces on the ball's side only; the xor keeps the box's far half.
+    assert!(
+        leaves["difference"]
+            .iter()
+            .any(|(dep, x, k)| *dep == 5 && *x == 16 && k == "boundary-voxel")
+    );
+
+    // A shell result renders; JSON output.
+    let out = ok(
+        &d,
+        &[
+            "csg",
+            "difference",
+            "ball.oct",
+            "box.oct",
+            "-o",
+            "cut.oct",
+            "--form",
+            "shell",
+            "--json",
+        ],
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["op"], "difference");
+    assert_eq!(v["form"], "shell");
+    assert_eq!(v["bytes_on_disk"], std::fs::metadata(d.join("cut.oct")).unwrap().len());
+    ok(
+        &d,
+        &["render", "cut.oct", "-o", "cut.png", "--width", "32", "--height", "24"],
+    );
+    assert!(is_png(&d.join("cut.png")));
+    // A scene with a Csg source builds the same tree as the command.
+    let csg_scene = CSG_BALL.replace(
+        "Sphere((centre: (0.5, 0.5, 0.5), radius: 0.4, colour: (200, 40, 40)))",
+        "Csg((op: Difference, a: Sphere((centre: (0.5, 0.5, 0.5), radius: 0.4, colour: (200, 40, 40))), \
+         b: Box((min: (0.5, 0.0, 0.0), max: (1.0, 1.0, 1.0), colour: (40, 40, 200)))))",
+    );
+    write(&d, "cut.ron", &csg_scene);
+    ok(&d, &["build", "cut.ron", "-o", "scene_cut.oct"]);
+    assert_eq!(leaves_x(&d, "scene_cut.oct"), leaves["difference"]);
+    // No temporary files are left.
+    assert!(
+        std::fs::read_dir(&d)
+            .unwrap()
+            .all(|e| !e.unwrap().file_name().to_string_lossy().contains("tmp")),
+    );
+}
+
+#[test]
+fn csg_bad_input_fails_cleanly() {
+    let d = temp_dir("csg-bad");
+    write(&d, "ball.ron", CSG_BALL);
+    ok(&d, &["build", "ball.ron", "-o", "ball.oct"]);
+    ok(&d, &["build", "ball.ron", "-o", "shell.oct", "--form", "shell"]);
+    // A shell operand, named, with the way out.
+    fails(
+        &d,
+        &["csg", "union", "ball.oct", "shell.oct", "-o", "x.oct"],
+        &["shell.oct", "shell tree", "--form volume"],
+    );
+    fails(
+        &d,
+        &["csg", "xor", "shell.oct", "ball.oct", "-o", "x.oct"],
+        &["shell.oct", "volume trees"],
+    );
+    // Different frames: the same ball fitted to its own bounds.
+    write(
+        &d,
+        "own.ron",
+        &CSG_BALL.replace("    scene_box: Some((min: (0, 0, 0), max: (1, 1, 1))),\n", ""),
+    );
+    ok(&d, &["build", "own.ron", "-o", "own.oct"]);
+    fails(
+        &d,
+        &["csg", "intersection", "ball.oct", "own.oct", "-o", "x.oct"],
+        &["ball.oct", "own.oct", "different frames", "scene_box"],
+    );
+    // Different channels.
+    write(
+        &d,
+        "f32.ron",
+        &CSG_BALL.replace(
+            "form: Volume,",
+            "form: Volume,\n    channels: (normal: Some(F32x3), colour: None),",
+        ),
+    );
+    ok(&d, &["build", "f32.ron", "-o", "f32.oct"]);
+    fails(
+        &d,
+        &["csg", "difference", "ball.oct", "f32.oct", "-o", "x.oct"],
+        &["csg difference ball.oct f32.oct", "different channels"],
+    );
+    // Missing and corrupt operands; an output in a missing folder.
+    fails(
+        &d,
+        &["csg", "union", "nope.oct", "ball.oct", "-o", "x.oct"],
+        &["nope.oct"],
+    );
+    write(&d, "junk.oct", "not a tree");
+    fails(
+        &d,
+        &["csg", "union", "ball.oct", "junk.oct", "-o", "x.oct"],
+        &["junk.oct"],
+    );
+    fails(
+        &d,
+        &["csg", "union", "ball.oct", "ball.oct", "-o", "no/such/dir/x.oct"],
+        &["no/such/dir/x.oct"],
+    );
+    assert!(!d.join("x.oct").exists());
+    // Usage errors are clap's: status 2.
+    let o = octree(&d, &["csg", "subtract", "ball.oct", "ball.oct", "-o", "x.oct"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("subtract"));
+    let o = octree(&d, &["csg", "union", "ball.oct", "ball.oct"]);
+    assert_eq!(o.status.code(), Some(2));
 }

@@ -45,11 +45,11 @@ impl ClipSolid {
         let root_min = frame.offset();
         let tol = edge * 1e-9;
         let mut cut = clip;
-        for a in 0..3 {
-            if root_min[a] >= clip.min[a] - tol {
+        for (a, &lo) in root_min.iter().enumerate() {
+            if lo >= clip.min[a] - tol {
                 cut.min[a] = f64::NEG_INFINITY;
             }
-            if root_min[a] + edge <= clip.max[a] + tol {
+            if lo + edge <= clip.max[a] + tol {
                 cut.max[a] = f64::INFINITY;
             }
         }

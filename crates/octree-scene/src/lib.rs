@@ -385,8 +385,9 @@ impl Expr {
 fn fit(expr: Expr, def: &SceneDef, file: &str) -> Result<(Expr, Frame), SceneError> {
     let no_fit = || SceneError::invalid(file, "source", "its bounds cannot be fitted into a scene box");
     let bounds = expr.bounds().ok_or_else(no_fit)?;
+    let fixed = def.scene_box.map(|b| Aabb::new(b.min, b.max));
     let Some(c) = &def.clip else {
-        let frame = Frame::fit(&bounds, def.margin).ok_or_else(no_fit)?;
+        let frame = Frame::fit(&fixed.unwrap_or(bounds), def.margin).ok_or_else(no_fit)?;
         return Ok((expr, frame));
     };
     let clip = Aabb::new(c.min, c.max);
@@ -401,8 +402,13 @@ fn fit(expr: Expr, def: &SceneDef, file: &str) -> Result<(Expr, Frame), SceneErr
         )
     };
     let clipped = intersect(&bounds, &clip).ok_or_else(misses)?;
-    // No margin: the clip faces on the longest axis are the scene box's.
-    let frame = Frame::fit(&clipped, 0.0).ok_or_else(no_fit)?;
+    // No margin: the clip faces on the longest axis are the scene box's
+    // (unless a fixed scene box is asked for).
+    let frame = match fixed {
+        Some(b) => Frame::fit(&b, def.margin),
+        None => Frame::fit(&clipped, 0.0),
+    }
+    .ok_or_else(no_fit)?;
     let expr = expr
         .map_leaves(&mut |s| ClipSolid::new(s, clip, &frame).map(|c| Box::new(c) as Box<dyn Solid + Send>))
         .ok_or_else(misses)?;
@@ -678,6 +684,9 @@ fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), SceneError> {
     if let Some(c) = &def.clip {
         check_box(&c.min, &c.max, "clip", file)?;
     }
+    if let Some(c) = &def.scene_box {
+        check_box(&c.min, &c.max, "scene_box", file)?;
+    }
     if !(def.margin.is_finite() && (0.0..=10.0).contains(&def.margin)) {
         return bad("margin", format!("{} is outside 0..=10", def.margin));
     }
@@ -870,6 +879,21 @@ mod tests {
             ("camera:", "lights: [],\n    camera:", "lights"),
             ("camera:", "lights: [(dir: (0, 0, 0))],\n    camera:", "lights[0]"),
             ("eye: (0, 0, 4)", "eye: (0, 0, 0)", "camera"),
+            (
+                "camera:",
+                "scene_box: Some((min: (0, 0, 0), max: (0, 1, 1))),\n    camera:",
+                "scene_box.max",
+            ),
+            (
+                "camera:",
+                "clip: Some((min: (0, 0, NaN), max: (1, 1, 1))),\n    camera:",
+                "clip.min",
+            ),
+            (
+                "camera:",
+                "clip: Some((min: (5, 5, 5), max: (6, 6, 6))),\n    camera:",
+                "clip",
+            ),
             ("eye: (0, 0, 4)", "eye: (0, NaN, 4)", "camera"),
             ("target: (0, 0, 0)", "target: (0, 0, 0), up: (0, 0, 1)", "camera"),
             (

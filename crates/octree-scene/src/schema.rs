@@ -54,6 +54,12 @@ pub struct SceneDef {
     /// cells there become boundary terms.
     #[serde(default)]
     pub clip: Option<ClipDef>,
+    /// Fit the scene box (made cubic, padded by `margin`) to this box
+    /// instead of the source's bounds. Scenes with the same `scene_box`,
+    /// `margin` and `clip` share one integer frame, so `octree csg` can
+    /// combine their trees.
+    #[serde(default)]
+    pub scene_box: Option<ClipDef>,
 }
 
 /// The geometry of a scene. New kinds of source (data importers) are added
