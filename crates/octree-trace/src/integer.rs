@@ -77,7 +77,7 @@
 use std::cmp::Ordering;
 
 use octree_core::{CellBox, Child, MAX_DEPTH, Node, NodeKind, ROOT_EDGE, Tree};
-use octree_tables::{PROJECTION_CANDIDATES, child_order};
+use octree_tables::{CHILD_ORDER, PROJECTION_CANDIDATES, child_order};
 
 use crate::ray::{FRAC_BITS, IndexRay, ROOT_TICKS, other_axes};
 use crate::{Hit, Path, Stats};
@@ -246,6 +246,11 @@ struct Setup {
     tab_u: [u8; TRI],
     /// The same for the `vw` projection (`mv`, `mw`).
     tab_v: [u8; TRI],
+    /// State byte -> its children in ray order, one byte each from the low
+    /// end: `0x80 | halves[c] << 3 | c` (0 ends the list). The child order
+    /// table's row for this setup's octant with the halves attached,
+    /// derived from `octree_tables::CHILD_ORDER` at compile time.
+    order: [u32; 256],
     /// `uv` quarter mask (bit `hv * 2 + hu`) -> the children in those quarters.
     uv_children: [u8; 16],
     /// 1 when the upper-left corner test of a `uv` quarter admits equality
@@ -393,6 +398,18 @@ impl Setup {
             tab_v[i] = cand_vw[PROJECTION_CANDIDATES[mv][mw][c0][cm][c1] as usize];
             i += 1;
         }
+        let mut order = [0u32; 256];
+        let mut st = 0;
+        while st < 256 {
+            let ord = &CHILD_ORDER[st][octant as usize];
+            let mut k = 0;
+            while k < ord.len as usize {
+                let c = ord.order[k];
+                order[st] |= (0x80 | (halves[c as usize] as u32) << 3 | c as u32) << (8 * k);
+                k += 1;
+            }
+            st += 1;
+        }
         let mut uv_children = [0u8; 16];
         let mut q = 0;
         while q < 16 {
@@ -412,6 +429,7 @@ impl Setup {
             halves,
             tab_u,
             tab_v,
+            order,
             uv_children,
             closed_ul: (!mirror[0] && mirror[1]) as i64,
             closed_lr: (mirror[0] && !mirror[1]) as i64,
@@ -609,19 +627,7 @@ impl Setup {
     /// back to `[0, E]`.
     #[inline(always)]
     fn child_seg(&self, s: &Seg, c: u8) -> Seg {
-        let h = self.halves[c as usize];
-        let hu = (h & 1) as i64 * E;
-        let hv = ((h >> 1) & 1) as i64 * E;
-        let mid = [s.a[0] + s.b[0], s.a[1] + s.b[1]];
-        let (lo, hi) = if h & 4 != 0 {
-            (mid, [2 * s.b[0], 2 * s.b[1]])
-        } else {
-            ([2 * s.a[0], 2 * s.a[1]], mid)
-        };
-        Seg {
-            a: [lo[0] - hu, lo[1] - hv],
-            b: [hi[0] - hu, hi[1] - hv],
-        }
+        child_seg(s, self.halves[c as usize])
     }
 
     /// [`Setup::child_seg`] with the start carried along.
@@ -637,6 +643,24 @@ impl Setup {
             seg: self.child_seg(&s.seg, c),
             wo,
         }
+    }
+}
+
+/// The ray in the child with local halves `h` (`hu | hv << 1 | hw << 2`)
+/// of a box: the child's half of the box doubled back to `[0, E]`.
+#[inline(always)]
+fn child_seg(s: &Seg, h: u8) -> Seg {
+    let hu = (h & 1) as i64 * E;
+    let hv = ((h >> 1) & 1) as i64 * E;
+    let mid = [s.a[0] + s.b[0], s.a[1] + s.b[1]];
+    let (lo, hi) = if h & 4 != 0 {
+        (mid, [2 * s.b[0], 2 * s.b[1]])
+    } else {
+        ([2 * s.a[0], 2 * s.a[1]], mid)
+    };
+    Seg {
+        a: [lo[0] - hu, lo[1] - hv],
+        b: [hi[0] - hu, hi[1] - hv],
     }
 }
 
@@ -726,9 +750,16 @@ fn walk(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
     w.visited += 1;
     let n = &w.nodes[node as usize];
     // Only the non-empty crossed children; a subset of a chain is a chain.
-    let ord = child_order(state & n.child_mask(), w.setup.octant);
-    debug_assert!(ord.chain, "state byte {state:#010b} is not a chain: arithmetic error");
-    for &c in ord.children() {
+    let live = state & n.child_mask();
+    debug_assert!(
+        child_order(live, w.setup.octant).chain,
+        "state byte {state:#010b} is not a chain: arithmetic error"
+    );
+    let mut list = w.setup.order[live as usize];
+    while list != 0 {
+        let c = (list & 7) as u8;
+        let h = ((list >> 3) & 7) as u8;
+        list >>= 8;
         let bit = 1u8 << c;
         if n.leaf_mask() & bit != 0 {
             w.hit(n, c, depth);
@@ -737,7 +768,7 @@ fn walk(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
             return true;
         }
         let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
-        let cs = w.setup.child_seg(seg, c);
+        let cs = child_seg(seg, h);
         let st = w.setup.state_fast(&cs);
         debug_assert_ne!(st, 0, "a crossed child has crossed children");
         if walk(w, j, &cs, st, depth + 1) {
