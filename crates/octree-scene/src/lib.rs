@@ -941,4 +941,20 @@ mod tests {
         }
         assert!(n >= 3, "expected the fixture scenes in {}", dir.display());
     }
+
+    #[test]
+    fn fixture_scenes_round_trip() {
+        // Tools rewrite scenes through serde (the benchmark overrides fields):
+        // writing a definition and reading it back must give it again.
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes");
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "ron") {
+                let s = Scene::load(&p).unwrap_or_else(|e| panic!("{e}"));
+                let text = ron::to_string(s.def()).unwrap();
+                let back = Scene::parse(&text, &p.display().to_string()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+                assert_eq!(back, s, "{}", p.display());
+            }
+        }
+    }
 }
