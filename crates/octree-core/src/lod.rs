@@ -276,7 +276,7 @@ impl Tree {
         }
         if n_keep == 0 {
             // depth 0: the root node becomes one leaf.
-            let mut t = self.from_picks(0, Root::Leaf(NodeKind::BoundaryVoxel), &[], &[Pick::Node(0)], agg);
+            let mut t = self.tree_from_picks(0, Root::Leaf(NodeKind::BoundaryVoxel), &[], &[Pick::Node(0)], agg);
             t.set_aggregates(Some(agg.prefix(0)));
             return t;
         }
@@ -298,12 +298,12 @@ impl Tree {
             }
             masks.push(m);
         }
-        let mut t = self.from_picks(depth, Root::Node, &masks, &picks, agg);
+        let mut t = self.tree_from_picks(depth, Root::Node, &masks, &picks, agg);
         t.set_aggregates(Some(agg.prefix(n_keep)));
         t
     }
 
-    fn from_picks(&self, depth: u8, root: Root, masks: &[Masks], picks: &[Pick], agg: &Aggregates) -> Tree {
+    fn tree_from_picks(&self, depth: u8, root: Root, masks: &[Masks], picks: &[Pick], agg: &Aggregates) -> Tree {
         let ch = self.channels();
         let normal = ch.normal.as_ref().map(|leaf_n| {
             let agg_n = agg.normal.as_ref().expect("aggregates mirror the normal channel");
@@ -416,15 +416,15 @@ fn compute(tree: &Tree, filter: ColourFilter) -> Aggregates {
             };
             a.w += w;
             a.volume += vol;
-            for k in 0..3 {
-                a.normal[k] += normal[k];
+            for (acc, v) in a.normal.iter_mut().zip(normal) {
+                *acc += v;
             }
             let (sum, dom) = match colour {
                 ChildColour::Leaf(col) => (col.map(|x| x as f64 * w), col),
                 ChildColour::Node(sum, dom) => (sum, dom),
             };
-            for k in 0..3 {
-                a.colour[k] += sum[k];
+            for (acc, v) in a.colour.iter_mut().zip(sum) {
+                *acc += v;
             }
             if w > a.dom_w {
                 a.dom_w = w;
