@@ -168,17 +168,15 @@ mod tests {
     #[test]
     fn linear_is_the_papers_order_for_spacing_4() {
         let p = linear_plan(5, 4);
-        let got: Vec<(usize, Option<(usize, usize)>, usize)> = p.iter().map(|s| (s.at, s.from, s.r)).collect();
-        assert_eq!(
-            got,
-            vec![
-                (0, None, 0),
-                (4, None, 0),
-                (2, Some((0, 4)), 4),
-                (1, Some((0, 2)), 2),
-                (3, Some((2, 4)), 2)
-            ]
-        );
+        let step = |at, from, r| Step { at, from, r };
+        let want = vec![
+            step(0, None, 0),
+            step(4, None, 0),
+            step(2, Some((0, 4)), 4),
+            step(1, Some((0, 2)), 2),
+            step(3, Some((2, 4)), 2),
+        ];
+        assert_eq!(p, want);
     }
 
     #[test]

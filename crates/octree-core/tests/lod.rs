@@ -150,7 +150,10 @@ fn dominant_is_a_colour_of_the_subtree() {
 }
 
 /// Leaves by cell: kind, normal code (decoded) and colour.
-fn leaf_map(t: &Tree) -> HashMap<(u8, [u32; 3]), (NodeKind, [f32; 3], [u8; 3])> {
+/// Leaves by (depth, cell): kind, normal, colour.
+type LeafMap = HashMap<(u8, [u32; 3]), (NodeKind, [f32; 3], [u8; 3])>;
+
+fn leaf_map(t: &Tree) -> LeafMap {
     let mut m = HashMap::new();
     let ch = t.channels();
     t.for_each_leaf(|cell, kind, leaf| {

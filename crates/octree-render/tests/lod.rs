@@ -40,7 +40,7 @@ fn threshold_zero_is_exact_and_positive_is_cheaper() {
     assert!(four.stats.nodes_visited < exact.stats.nodes_visited);
     let c = compare(&four, &exact).unwrap();
     assert!(c.psnr_db.unwrap() > 20.0, "{c:?}");
-    assert_eq!(c.hit_miss_mismatches.unwrap_or(0) * 20 < c.pixels, true, "{c:?}");
+    assert!(c.hit_miss_mismatches.unwrap_or(0) * 20 < c.pixels, "{c:?}");
 
     let plain = build(&s, &opts, &|_| {}).unwrap();
     assert!(LodSchedule { threshold: 1.0 }.check(&plain).is_err());

@@ -5,6 +5,9 @@
 //! outside by a 64x64 grid of primary rays from a fixed eye. Nodes visited per
 //! ray are printed once per scene (stderr) beside the timings.
 
+// `criterion_group!` generates a public function without documentation.
+#![allow(missing_docs)]
+
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
