@@ -28,6 +28,12 @@ fn main() {
         &|_| {},
     )
     .expect("builds");
+    eprintln!(
+        "tree: {} nodes ({:.1} MB), {} leaves",
+        tree.nodes().len(),
+        tree.nodes().len() as f64 * 12.0 / 1e6,
+        tree.n_leaves()
+    );
     let eye = [1.5, 2.0, 3.5f64];
     let n = 256;
     let mut rays = Vec::new();

@@ -718,7 +718,7 @@ fn run(
         kind: NodeKind::BoundaryVoxel,
     };
     let found = if seg.wo == NO_CLIP {
-        walk(&mut w, node, &seg.seg, state, depth)
+        enter(&mut w, node, &seg.seg, state, depth)
     } else {
         walk_clip(&mut w, node, seg, state, depth)
     };
@@ -741,19 +741,28 @@ fn run(
     Some(make_hit(ray, w.leaf, w.kind, cell))
 }
 
-/// Depth-first, front-to-back walk below `node` (state `state`, at path
-/// depth `depth`), in a box wholly in front of the ray's start. Recursion
-/// measured faster than an explicit stack here: the call frames need no
-/// initialisation and hold only what is live. The depth is bounded by
-/// `MAX_DEPTH`.
-fn walk(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
+/// Count a visit to `node` (state `state`) and walk below it if the ray
+/// crosses a non-empty child. The test sits in the parent so that the many
+/// dead ends (crossed nodes with no non-empty child on the ray, ~4 of the
+/// ~15 nodes a primary ray visits) cost no call.
+#[inline(always)]
+fn enter(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
     w.visited += 1;
-    let n = &w.nodes[node as usize];
-    // Only the non-empty crossed children; a subset of a chain is a chain.
+    let n = w.nodes[node as usize];
     let live = state & n.child_mask();
+    live != 0 && walk(w, n, node, seg, live, depth)
+}
+
+/// Depth-first, front-to-back walk below `node` (record `n`, at path depth
+/// `depth`), in a box wholly in front of the ray's start; `live` (not 0):
+/// the crossed non-empty children, a subset of a chain and so a chain.
+/// Recursion measured faster than an explicit stack here: the call frames
+/// need no initialisation and hold only what is live. The depth is bounded
+/// by `MAX_DEPTH`.
+fn walk(w: &mut Walker, n: Node, node: u32, seg: &Seg, live: u8, depth: usize) -> bool {
     debug_assert!(
         child_order(live, w.setup.octant).chain,
-        "state byte {state:#010b} is not a chain: arithmetic error"
+        "state byte {live:#010b} is not a chain: arithmetic error"
     );
     let mut list = w.setup.order[live as usize];
     while list != 0 {
@@ -762,7 +771,7 @@ fn walk(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
         list >>= 8;
         let bit = 1u8 << c;
         if n.leaf_mask() & bit != 0 {
-            w.hit(n, c, depth);
+            w.hit(&n, c, depth);
             w.branch[depth] = node;
             w.kids[depth] = c;
             return true;
@@ -771,7 +780,7 @@ fn walk(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool {
         let cs = child_seg(seg, h);
         let st = w.setup.state_fast(&cs);
         debug_assert_ne!(st, 0, "a crossed child has crossed children");
-        if walk(w, j, &cs, st, depth + 1) {
+        if enter(w, j, &cs, st, depth + 1) {
             w.branch[depth] = node;
             w.kids[depth] = c;
             return true;
@@ -799,7 +808,7 @@ fn walk_clip(w: &mut Walker, node: u32, seg: &ClipSeg, state: u8, depth: usize) 
         let cs = w.setup.child_seg_clip(seg, c);
         let found = if cs.wo == NO_CLIP {
             let st = w.setup.state_fast(&cs.seg);
-            st != 0 && walk(w, j, &cs.seg, st, depth + 1)
+            st != 0 && enter(w, j, &cs.seg, st, depth + 1)
         } else {
             let st = w.setup.state_direct(&cs);
             st != 0 && walk_clip(w, j, &cs, st, depth + 1)
