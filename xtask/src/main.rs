@@ -3,6 +3,7 @@
 //! Nothing depends on this crate; it may use `anyhow` and spawn processes.
 //! One module per subcommand; `main` only dispatches.
 
+mod bench;
 mod tables;
 
 use std::path::{Path, PathBuf};
@@ -13,7 +14,11 @@ const USAGE: &str = "usage: cargo xtask <command>
 commands:
   regen-tables [--check]   rewrite crates/octree-tables/snapshot/tables.rs from the
                            table generator; with --check, fail if it is stale instead
-  bench-scenes             render benches/scenes/* and write rays/s and nodes/ray";
+  bench-scenes [options]   the paper's Table 1 on this machine: every scene of
+                           benches/scenes/rows.json with every schedule, errors
+                           against full tracing, memory; writes
+                           target/bench-scenes/report.{md,json} (see
+                           `cargo xtask bench-scenes --help`)";
 
 fn main() -> ExitCode {
     // Errors are printed by hand: one clear message, no backtrace even when
@@ -34,7 +39,7 @@ fn run() -> anyhow::Result<()> {
     match args.as_slice() {
         ["regen-tables"] => tables::regen(tables::Mode::Write),
         ["regen-tables", "--check"] => tables::regen(tables::Mode::Check),
-        ["bench-scenes", ..] => anyhow::bail!("bench-scenes is not implemented yet\n\n{USAGE}"),
+        ["bench-scenes", rest @ ..] => bench::run(rest),
         ["help" | "--help" | "-h"] => {
             println!("{USAGE}");
             Ok(())
