@@ -3,7 +3,10 @@
 //!
 //! Scenes: a sphere and a bumpy sine surface at depths 7, 9 and 12, seen from
 //! outside by a 64x64 grid of primary rays from a fixed eye. Nodes visited per
-//! ray are printed once per scene (stderr) beside the timings.
+//! ray are printed once per scene (stderr) beside the timings, and at the end
+//! a summary table (stderr): the best of 30 interleaved repetitions per scene,
+//! which a busy shared machine disturbs far less than criterion's means (a
+//! repetition of 4,096 rays takes a few ms, so some run undisturbed).
 
 // `criterion_group!` generates a public function without documentation.
 #![allow(missing_docs)]
@@ -114,22 +117,89 @@ fn rays(tree: &Tree, name: &str) -> Vec<IndexRay> {
 
 type TraceFn = fn(&Tree, &IndexRay, &mut Stats) -> Option<octree_trace::Hit>;
 
+/// Repetitions of the on-CPU summary (interleaved integer / float).
+const SUMMARY_REPS: usize = 30;
+
+/// Wall-clock ns one call of `run` took.
+fn timed(run: impl FnOnce()) -> f64 {
+    let t0 = std::time::Instant::now();
+    run();
+    t0.elapsed().as_nanos() as f64
+}
+
+/// One scene's row of the summary table.
+struct Row {
+    name: &'static str,
+    depth: u8,
+    nodes: f64,
+    /// Best ns per ray: integer, float.
+    ns: [f64; 2],
+}
+
+/// Best-of-[`SUMMARY_REPS`] ns per ray of each traversal, interleaved.
+fn best_ns_per_ray(tree: &Tree, rays: &[IndexRay], fns: &[(&str, TraceFn); 2]) -> [f64; 2] {
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..SUMMARY_REPS {
+        for (k, (_, f)) in fns.iter().enumerate() {
+            let ns = timed(|| {
+                let mut st = Stats::default();
+                let mut n = 0u32;
+                for r in rays {
+                    n += f(tree, r, &mut st).is_some() as u32;
+                }
+                black_box(n);
+            });
+            best[k] = best[k].min(ns / rays.len() as f64);
+        }
+    }
+    best
+}
+
+fn print_summary(rows: &[Row]) {
+    eprintln!("\nsummary: best of {SUMMARY_REPS} interleaved repetitions (wall clock)");
+    eprintln!(
+        "{:<7} {:>5} {:>9} {:>14} {:>8} {:>12} {:>8} {:>14}",
+        "scene", "depth", "nodes/ray", "integer ns/ray", "Mrays/s", "float ns/ray", "Mrays/s", "float/integer"
+    );
+    for r in rows {
+        eprintln!(
+            "{:<7} {:>5} {:>9.1} {:>14.0} {:>8.2} {:>12.0} {:>8.2} {:>14.2}",
+            r.name,
+            r.depth,
+            r.nodes,
+            r.ns[0],
+            1e3 / r.ns[0],
+            r.ns[1],
+            1e3 / r.ns[1],
+            r.ns[1] / r.ns[0]
+        );
+    }
+}
+
 fn bench_trace(c: &mut Criterion) {
     let mut g = c.benchmark_group("trace");
+    let mut rows = Vec::new();
     for name in ["sphere", "bumpy"] {
         for depth in [7u8, 9, 12] {
             let tree = scene(name, depth);
             let rays = rays(&tree, name);
             let fns: [(&str, TraceFn); 2] = [("integer", integer::trace), ("float", float::trace)];
+            let mut nodes = 0.0;
             for (label, f) in fns {
                 let mut st = Stats::default();
                 let hits = rays.iter().filter(|r| f(&tree, r, &mut st).is_some()).count();
+                nodes = st.nodes_visited as f64 / rays.len() as f64;
                 eprintln!(
-                    "{name} depth {depth} {label}: {hits}/{} hits, {:.1} nodes visited per ray",
+                    "{name} depth {depth} {label}: {hits}/{} hits, {nodes:.1} nodes visited per ray",
                     rays.len(),
-                    st.nodes_visited as f64 / rays.len() as f64
                 );
             }
+            rows.push(Row {
+                name,
+                depth,
+                nodes,
+                ns: best_ns_per_ray(&tree, &rays, &fns),
+            });
             g.throughput(Throughput::Elements(rays.len() as u64));
             for (label, f) in fns {
                 g.bench_with_input(BenchmarkId::new(format!("{name}-{label}"), depth), &rays, |b, rays| {
@@ -146,6 +216,7 @@ fn bench_trace(c: &mut Criterion) {
         }
     }
     g.finish();
+    print_summary(&rows);
 }
 
 fn bench_state_byte(c: &mut Criterion) {
@@ -155,6 +226,21 @@ fn bench_state_byte(c: &mut Criterion) {
         .filter_map(|r| BoxRay::new(r, CellBox::ROOT))
         .filter(|p| p.state() != 0)
         .collect();
+    let mut best = f64::INFINITY;
+    for _ in 0..SUMMARY_REPS {
+        let ns = timed(|| {
+            let mut acc = 0u8;
+            for p in &probes {
+                acc ^= p.state();
+            }
+            black_box(acc);
+        });
+        best = best.min(ns / probes.len() as f64);
+    }
+    eprintln!(
+        "state byte at the root: {} probes, best {best:.1} ns each (best of {SUMMARY_REPS} repetitions)",
+        probes.len()
+    );
     let mut g = c.benchmark_group("state-byte");
     g.throughput(Throughput::Elements(probes.len() as u64));
     g.bench_function("root", |b| {

@@ -1,6 +1,6 @@
 //! Traces primary rays at a depth-9 sphere many times, for profilers
 //! (`perf record`, `valgrind --tool=callgrind`). Prints ns per ray: the
-//! mean, and the best repetition by wall clock and by time on the CPU.
+//! mean and the best repetition by wall clock, and the mean time on the CPU.
 //! Usage: `cargo run --release -p octree-trace --example profile [integer|float] [depth]`.
 //! `REPS` (default 20) sets the repetitions; instructions per ray are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * 65536)` under `valgrind --tool=callgrind`.
@@ -53,19 +53,23 @@ fn main() {
     let start = std::time::Instant::now();
     let mut hits = 0;
     let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
-    // The best repetition by wall clock and by time on the CPU (the
-    // scheduler's count, immune to waiting on a busy machine).
-    let (mut best_wall, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
+    // The best repetition by wall clock, and the mean time on the CPU over
+    // all of them (the scheduler's count, immune to waiting on a busy
+    // machine; it advances in ticks of a few ms, so only long spans are
+    // exact to a percent).
+    let mut best_wall = f64::INFINITY;
+    let cpu0 = on_cpu_ns();
     for _ in 0..reps {
-        let (t0, c0) = (std::time::Instant::now(), on_cpu_ns());
+        let t0 = std::time::Instant::now();
         for r in &rays {
             hits += f(&tree, r, &mut st).is_some() as u64;
         }
         best_wall = best_wall.min(t0.elapsed().as_nanos() as f64);
-        if let (Some(c0), Some(c1)) = (c0, on_cpu_ns()) {
-            best_cpu = best_cpu.min((c1 - c0) as f64);
-        }
     }
+    let cpu = match (cpu0, on_cpu_ns()) {
+        (Some(a), Some(b)) => (b - a) as f64,
+        _ => f64::NAN,
+    };
     if reps == 0 {
         // The baseline run for instruction counts: everything but the traces
         // (and no panic, whose backtrace would cost ~150M instructions).
@@ -79,7 +83,7 @@ fn main() {
         st.nodes_visited as f64 / (reps as f64 * n),
         hits / reps as u64,
         best_wall / n,
-        best_cpu / n,
+        cpu / (reps as f64 * n),
     );
 }
 
