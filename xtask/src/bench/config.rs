@@ -77,6 +77,10 @@ pub struct SweepDef {
     /// Overrides applied before the depth.
     #[serde(default)]
     pub set: Map<String, Value>,
+    /// View-dependent rendering thresholds (pixels), run at the last depth
+    /// (speed against error only).
+    #[serde(default)]
+    pub lod_thresholds: Vec<f64>,
 }
 
 /// The whole file.

@@ -7,10 +7,10 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use octree_core::{Form, NodeKind, ROOT_EDGE, Tree};
+use octree_core::{ColourFilter, Form, NodeKind, ROOT_EDGE, Tree};
 use octree_render::{
-    Camera, Coherence, CoherentSchedule, FrameContext, FullSchedule, MISS, PixelResult, Provenance, RenderOptions,
-    RenderedFrame, Schedule, Shading, Tile, TileOut, compare, render, render_direct,
+    Camera, Coherence, CoherentSchedule, FrameContext, FullSchedule, LodSchedule, MISS, PixelResult, Provenance,
+    RenderOptions, RenderedFrame, Schedule, Shading, Tile, TileOut, compare, render, render_direct,
 };
 use octree_scene::Scene;
 use octree_trace::Stats;
@@ -552,14 +552,24 @@ pub struct SweepPoint {
     pub voxel_world: f64,
     pub one: Timing,
     pub surface: SurfaceError,
-    /// Against full tracing at the same depth.
+    /// Against full tracing at the same depth (a LOD node hit counts).
     pub leaf_mismatch_pct: f64,
+    /// The image against full tracing's at the same depth.
+    pub psnr_db: Option<f64>,
 }
 
 /// The schedules of the sweep.
 pub const SWEEP_KEYS: [&str; 4] = ["full", "area", "area+colour", "exact"];
 
-pub fn sweep_depth(scene: &Scene, s: &RowSetup<'_>, hits: &[Option<ExactHit>]) -> anyhow::Result<Vec<SweepPoint>> {
+/// One depth of the sweep: the [`SWEEP_KEYS`] schedules, then view-dependent
+/// rendering (`LodSchedule`) at each of `lod` thresholds (pixels) on the
+/// tree with its node aggregates.
+pub fn sweep_depth(
+    scene: &Scene,
+    s: &RowSetup<'_>,
+    hits: &[Option<ExactHit>],
+    lod: &[f64],
+) -> anyhow::Result<Vec<SweepPoint>> {
     (s.progress)("build");
     let (tree, build_s) = build(scene, s.threads, scene.form())?;
     if let Some(e) = s.exact {
@@ -575,11 +585,7 @@ pub fn sweep_depth(scene: &Scene, s: &RowSetup<'_>, hits: &[Option<ExactHit>]) -
         (s.progress)(key);
         let r = renderer(key, s.spacing, s.tolerance);
         let (f, one) = timed(&r, &tree, &cam, &sh, 1, s.reps, None)?;
-        let mism = full
-            .as_ref()
-            .map(|g| error(g, &f, voxel).map(|e| e.leaf_mismatch_pct))
-            .transpose()?
-            .unwrap_or(0.0);
+        let e = full.as_ref().map(|g| error(g, &f, voxel)).transpose()?;
         out.push(SweepPoint {
             depth: tree.depth(),
             boundary_voxels: bv,
@@ -588,11 +594,39 @@ pub fn sweep_depth(scene: &Scene, s: &RowSetup<'_>, hits: &[Option<ExactHit>]) -
             voxel_world: voxel,
             one,
             surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
-            leaf_mismatch_pct: mism,
+            leaf_mismatch_pct: e.map_or(0.0, |e| e.leaf_mismatch_pct),
+            psnr_db: e.and_then(|e| e.psnr_db),
         });
         if key == "full" {
             full = Some(f);
         }
+    }
+    if lod.is_empty() {
+        return Ok(out);
+    }
+    (s.progress)("aggregates");
+    let t = Instant::now();
+    let depth = tree.depth();
+    let tree = tree.with_aggregates(ColourFilter::Mean);
+    let aggregates_s = t.elapsed().as_secs_f64();
+    let full = full.expect("full tracing ran first");
+    for &threshold in lod {
+        let key = format!("lod {threshold} px");
+        (s.progress)(&key);
+        let r = Renderer::Traced(Box::new(LodSchedule { threshold }));
+        let (f, one) = timed(&r, &tree, &cam, &sh, 1, s.reps, None)?;
+        let e = error(&full, &f, voxel)?;
+        out.push(SweepPoint {
+            depth,
+            boundary_voxels: bv,
+            build_seconds: build_s + aggregates_s,
+            key,
+            voxel_world: voxel,
+            one,
+            surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
+            leaf_mismatch_pct: e.leaf_mismatch_pct,
+            psnr_db: e.psnr_db,
+        });
     }
     Ok(out)
 }
@@ -613,8 +647,12 @@ pub struct Encoding {
     /// voxel.
     pub stored_deg: Spread,
     /// Stored normal of the hit voxel against the exact normal at the
-    /// exact hit of the same ray, degrees, every pixel where both hit.
+    /// exact hit of the same ray, degrees, every pixel where both hit within
+    /// [`SAME_SURFACE`] voxels of each other along the ray.
     pub at_hits_deg: Spread,
+    /// Pixels where both hit, and how many of them are within
+    /// [`SAME_SURFACE`] voxels (`at_hits_deg.n`).
+    pub both_hit: u64,
     /// Full-tracing frame time with this encoding, single thread.
     pub one: Timing,
     /// The shaded image against the F32x3 image.
@@ -622,6 +660,10 @@ pub struct Encoding {
     pub max_channel_diff: u8,
     pub differing_pct: f64,
 }
+
+/// Voxel hit and exact hit count as the same surface within this many
+/// voxels along the ray (a voxel diagonal).
+pub const SAME_SURFACE: f64 = 1.75;
 
 fn angle_deg(a: [f32; 3], b: [f64; 3]) -> f64 {
     let a = a.map(f64::from);
@@ -669,11 +711,19 @@ pub fn encoding(
     let sh = scene.shading();
     let (f, one) = timed(&renderer("full", s.spacing, 0), &tree, &cam, &sh, 1, s.reps, None)?;
     let ids = f.ids.as_deref().unwrap_or(&[]);
+    let depth = f.depth.as_deref().unwrap_or(&[]);
+    let voxel = voxel_world(&tree);
+    // Only where the voxel hit and the exact hit are the same surface (within
+    // a voxel diagonal along the ray): a grazing ray's exact hit lies on
+    // whatever is behind, and its normal says nothing about the encoding.
     let at_hits: Vec<f64> = hits
         .iter()
         .zip(ids)
-        .filter_map(|(h, &id)| match (h, id != MISS) {
-            (Some(h), true) => Some(angle_deg(normals.get(id as usize), h.normal)),
+        .zip(depth)
+        .filter_map(|((h, &id), &t)| match (h, id != MISS) {
+            (Some(h), true) if (h.t - t as f64).abs() <= SAME_SURFACE * voxel => {
+                Some(angle_deg(normals.get(id as usize), h.normal))
+            }
             _ => None,
         })
         .collect();
@@ -689,6 +739,11 @@ pub fn encoding(
             disk_bytes_per_voxel: tree.to_bytes().len() as f64 / bv as f64,
             stored_deg: Spread::of(stored),
             at_hits_deg: Spread::of(at_hits),
+            both_hit: hits
+                .iter()
+                .zip(ids)
+                .filter(|(h, id)| h.is_some() && **id != MISS)
+                .count() as u64,
             one,
             psnr_db: cmp.and_then(|c| c.psnr_db),
             max_channel_diff: cmp.map_or(0, |c| c.max_channel_diff),

@@ -367,14 +367,17 @@ fn bench(a: &Args, raw: &[&str]) -> anyhow::Result<()> {
     run.wall_seconds = started.elapsed().as_secs_f64();
     let json = report::to_json(&run);
     let baseline_text = baseline.as_ref().map(|b| report::baseline(&json, b));
+    let baseline_summary = baseline.as_ref().map(|b| report::baseline_summary(&json, b));
     std::fs::write(out.join("report.json"), serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("cannot write {}", out.join("report.json").display()))?;
     std::fs::write(
         out.join("report.md"),
-        report::to_markdown(&run, baseline_text.as_deref()),
+        report::to_markdown(&run, baseline_summary.as_deref()),
     )
     .with_context(|| format!("cannot write {}", out.join("report.md").display()))?;
     if let Some(t) = &baseline_text {
+        std::fs::write(out.join("baseline.txt"), t)
+            .with_context(|| format!("cannot write {}", out.join("baseline.txt").display()))?;
         print!("{t}");
     }
     let skipped = run.rows.iter().filter(|o| matches!(o.status, Status::Skipped)).count();
@@ -549,7 +552,12 @@ fn sweep(
                 images: None,
                 progress: &phase,
             };
-            let pts = measure::sweep_depth(&scene, &s, &hits)?;
+            let lod: &[f64] = if Some(&d) == depths.last() {
+                &def.lod_thresholds
+            } else {
+                &[]
+            };
+            let pts = measure::sweep_depth(&scene, &s, &hits, lod)?;
             let full = &pts[0];
             let voxel = full.voxel_world;
             progress.done(&format!(
@@ -668,30 +676,60 @@ fn normals(
 
 fn write_plot(out: &Path, o: &SweepOutcome) -> anyhow::Result<()> {
     let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
-    let series = measure::SWEEP_KEYS
+    let series_of = |k: &str, colour, dashed, q: fn(&measure::Spread) -> f64, name: String| plot::Series {
+        name,
+        colour,
+        dashed,
+        points: o
+            .points
+            .iter()
+            .filter(|p| p.key == k)
+            .map(|p| {
+                (
+                    p.one.best(),
+                    q(&p.surface.depth_voxels) * p.voxel_world,
+                    format!("d{}", p.depth),
+                )
+            })
+            .collect(),
+    };
+    let mut series: Vec<plot::Series> = measure::SWEEP_KEYS
         .iter()
         .zip(colours)
-        .map(|(k, colour)| plot::Series {
-            name: k.to_string(),
-            colour,
-            points: o
-                .points
-                .iter()
-                .filter(|p| p.key == *k)
-                .map(|p| {
-                    let v = p.voxel_world;
-                    (p.one.best(), p.surface.depth_voxels.p99 * v, format!("d{}", p.depth))
-                })
-                .collect(),
-        })
+        .map(|(k, c)| series_of(k, c, false, |s| s.p50, format!("{k}, median")))
         .collect();
+    let lod = plot::Series {
+        name: "LOD at the last depth, median".into(),
+        colour: "#ff7f0e",
+        dashed: false,
+        points: o
+            .points
+            .iter()
+            .filter(|p| p.key.starts_with("lod"))
+            .map(|p| {
+                let label = p.key.trim_start_matches("lod ").to_string();
+                (p.one.best(), p.surface.depth_voxels.p50 * p.voxel_world, label)
+            })
+            .collect(),
+    };
+    if !lod.points.is_empty() {
+        series.push(lod);
+    }
+    series.push(series_of("full", colours[0], true, |s| s.p99, "full, p99".into()));
+    series.push(series_of(
+        "area+colour",
+        colours[2],
+        true,
+        |s| s.p99,
+        "area+colour, p99".into(),
+    ));
     let p = plot::Plot {
         title: format!(
-            "{}: frame time against depth error (p99)",
+            "{}: frame time against depth error",
             o.scene.as_deref().unwrap_or("molecule")
         ),
-        x_label: "CPU seconds per frame, one thread".into(),
-        y_label: "p99 depth error against the exact spheres (world units)".into(),
+        x_label: "CPU seconds per frame, one thread (label: depth)".into(),
+        y_label: "depth error along the ray against the exact spheres (world units)".into(),
         log_y: true,
         series,
     };

@@ -6,6 +6,8 @@ use std::fmt::Write;
 pub struct Series {
     pub name: String,
     pub colour: &'static str,
+    /// Draw the line dashed.
+    pub dashed: bool,
     /// (x, y, label drawn beside the point)
     pub points: Vec<(f64, f64, String)>,
 }
@@ -166,9 +168,10 @@ impl Plot {
             if path.len() > 1 {
                 let _ = writeln!(
                     svg,
-                    r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                    r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="1.5"{}/>"#,
                     path.join(" "),
-                    s.colour
+                    s.colour,
+                    if s.dashed { r#" stroke-dasharray="6 4""# } else { "" }
                 );
             }
             for p in &ok {
@@ -215,6 +218,7 @@ mod tests {
             series: vec![Series {
                 name: "a".into(),
                 colour: "#c00",
+                dashed: false,
                 points: vec![
                     (1.0, 0.5, "7".into()),
                     (2.0, 0.25, "8".into()),

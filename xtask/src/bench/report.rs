@@ -222,6 +222,7 @@ pub fn to_json(run: &Run) -> Value {
                 "% of pixels",
             );
             q(&mut m, "leaf_mismatch_pct", p.leaf_mismatch_pct, "% of pixels vs full");
+            q(&mut m, "psnr_vs_full", opt_f(p.psnr_db), "dB (null: identical)");
             records
                 .push(json!({"row": format!("{}-d{}", s.name, p.depth), "column": p.key, "values": Value::Object(m)}));
         }
@@ -327,6 +328,52 @@ pub fn baseline(now: &Value, before: &Value) -> String {
     }
     let gone = b.keys().filter(|k| !a.contains_key(*k)).count();
     let _ = writeln!(s, "{only} cell(s) only in this run, {gone} only in the baseline");
+    s
+}
+
+/// The frame-time ratios now / before, one line per row and a column per
+/// schedule (one thread CPU, and all threads wall): the Markdown summary of
+/// a baseline comparison (every cell is in `baseline.txt`).
+pub fn baseline_summary(now: &Value, before: &Value) -> String {
+    let (a, b) = (flatten(now), flatten(before));
+    let cols: Vec<&str> = COLUMNS.iter().map(|c| c.0).collect();
+    let mut rows: Vec<String> = a.keys().map(|k| k.0.clone()).collect();
+    rows.dedup();
+    let ratio = |row: &str, col: &str, q: &str| -> String {
+        let k = (row.to_string(), col.to_string(), q.to_string());
+        match (a.get(&k), b.get(&k)) {
+            (Some((x, _)), Some((y, _))) if *y > 0.0 => format!("{:.2}", x / y),
+            _ => "-".into(),
+        }
+    };
+    let mut s = format!(
+        "Frame time now / in the baseline (commit {}, {}); below 1 is faster. Every cell: `baseline.txt`.\n\n",
+        before["machine"]["commit"].as_str().unwrap_or("?"),
+        before["machine"]["date"].as_str().unwrap_or("?")
+    );
+    let _ = writeln!(
+        s,
+        "| row | {} |",
+        cols.iter().map(|c| short(c)).collect::<Vec<_>>().join(" | ")
+    );
+    let _ = writeln!(s, "|---|{}", "---:|".repeat(cols.len()));
+    for row in rows
+        .iter()
+        .filter(|r| a.contains_key(&((*r).clone(), "full".into(), "seconds_1t".into())))
+    {
+        let cells: Vec<String> = cols
+            .iter()
+            .map(|c| {
+                let one = match ratio(row, c, "cpu_seconds_1t").as_str() {
+                    "-" => ratio(row, c, "seconds_1t"),
+                    r => r.to_string(),
+                };
+                format!("{one} / {}", ratio(row, c, "seconds_all"))
+            })
+            .collect();
+        let _ = writeln!(s, "| {row} | {} |", cells.join(" | "));
+    }
+    s.push_str("\nEach cell: one thread (CPU time where both runs have it) / all threads (wall).\n");
     s
 }
 
@@ -672,25 +719,27 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                 let _ = writeln!(
                     s,
                     "Scene `{}`, exact surface: {}. One thread. Error: hit depth against the exact sphere \
-                     surface (voxels of that depth; the world column is the p99 in world units). \
+                     surface (voxels of that depth). `lod N px`: view-dependent rendering (`LodSchedule`, \
+                     nodes under N pixels shaded from their aggregates) at the last depth; its build time \
+                     includes the aggregates. \
                      Plot: `speed-vs-error.svg`.\n",
                     sw.scene.as_deref().unwrap_or("?"),
                     sw.exact.as_deref().unwrap_or("?")
                 );
                 let _ = writeln!(
                     s,
-                    "| depth | voxel (world) | boundary voxels | build s | schedule | CPU s/frame | us/ray | along ray median (vox) | mean (vox) | p99 (vox) | max (vox) | to surface mean (vox) | max (vox) | to surface mean (world) | silhouette % | leaf mismatch vs full % |"
+                    "| depth | voxel (world) | boundary voxels | build s | schedule | CPU s/frame | us/ray | along ray median (vox) | mean (vox) | p99 (vox) | max (vox) | to surface mean (vox) | max (vox) | to surface mean (world) | silhouette % | leaf mismatch vs full % | PSNR vs full dB |"
                 );
                 let _ = writeln!(
                     s,
-                    "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+                    "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
                 );
                 for p in &sw.points {
                     let v = p.voxel_world;
                     let (e, t) = (&p.surface.depth_voxels, &p.surface.surface_voxels);
                     let _ = writeln!(
                         s,
-                        "| {} | {:.4} | {} | {:.2} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} |",
+                        "| {} | {:.4} | {} | {:.2} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} | {} |",
                         p.depth,
                         v,
                         thousands(p.boundary_voxels),
@@ -706,7 +755,8 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                         t.max,
                         t.mean * v,
                         p.surface.silhouette_pct,
-                        p.leaf_mismatch_pct
+                        p.leaf_mismatch_pct,
+                        if p.key == "full" { "-".into() } else { psnr(p.psnr_db) }
                     );
                 }
             }
@@ -725,24 +775,25 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                     s,
                     "Scene `{}`, exact surface: {}. Stored: the decoded normal of every boundary voxel against \
                      the exact normal of the ball nearest its centre (what the builder encodes). At hits: the \
-                     hit voxel's normal against the exact normal at the exact hit of the same ray (adds the \
-                     voxelisation's own error). PSNR and max diff: the full-tracing image against the F32x3 one.\n",
+                     hit voxel's normal against the exact normal at the exact hit of the same ray, over the \
+                     pixels where the two hits lie within 1.75 voxels of each other along the ray (the same \
+                     surface; the share is given), which adds the voxelisation's own error. PSNR and max diff: the full-tracing image against the F32x3 one.\n",
                     n.scene.as_deref().unwrap_or("?"),
                     n.exact.as_deref().unwrap_or("?")
                 );
                 let _ = writeln!(
                     s,
-                    "| encoding | depth | normal B/bv | tree B/bv | disk B/bv | stored mean ° | stored max ° | at hits mean ° | at hits p99 ° | at hits max ° | full CPU s | PSNR vs F32x3 dB | max diff | differing % |"
+                    "| encoding | depth | normal B/bv | tree B/bv | disk B/bv | stored mean ° | stored max ° | at hits (share) | at hits mean ° | at hits p99 ° | at hits max ° | full CPU s | PSNR vs F32x3 dB | max diff | differing % |"
                 );
                 let _ = writeln!(
                     s,
-                    "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+                    "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
                 );
                 for e in &n.encodings {
                     let is_ref = e.encoding == "F32x3";
                     let _ = writeln!(
                         s,
-                        "| {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {:.4} | {:.3} | {:.3} | {:.2} | {:.3} | {} | {} | {:.3} |",
+                        "| {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {:.4} | {:.1}% | {:.3} | {:.3} | {:.2} | {:.3} | {} | {} | {:.3} |",
                         e.encoding,
                         e.depth,
                         e.normal_bytes_per_voxel,
@@ -750,6 +801,7 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                         e.disk_bytes_per_voxel,
                         e.stored_deg.mean,
                         e.stored_deg.max,
+                        100.0 * e.at_hits_deg.n as f64 / e.both_hit.max(1) as f64,
                         e.at_hits_deg.mean,
                         e.at_hits_deg.p99,
                         e.at_hits_deg.max,
@@ -804,7 +856,7 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
         }
     }
     if let Some(b) = baseline_text {
-        let _ = writeln!(s, "\n## Against the baseline\n\n```\n{b}```");
+        let _ = writeln!(s, "\n## Against the baseline\n\n{b}");
     }
     s
 }
