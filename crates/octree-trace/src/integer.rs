@@ -548,6 +548,10 @@ impl Setup {
         // the two intervals meet each other: the quarter's upper-left corner
         // lies above the line and its lower-right corner below it.
         let (du, dv) = (u1 - u0, v1 - v0);
+        // (Returning `cand` early when the candidates share one uv quarter of
+        // a box known to be crossed is exact too, and saves ~150 instructions
+        // per ray, but measured slower: 301 vs 274 ns/ray, as the branch is
+        // unpredictable. Branch-free, the test costs ~30 instructions.)
         if du == 0 || dv == 0 {
             // A constant coordinate's interval is the whole line.
             return cand;
@@ -756,9 +760,11 @@ fn enter(w: &mut Walker, node: u32, seg: &Seg, state: u8, depth: usize) -> bool 
 /// Depth-first, front-to-back walk below `node` (record `n`, at path depth
 /// `depth`), in a box wholly in front of the ray's start; `live` (not 0):
 /// the crossed non-empty children, a subset of a chain and so a chain.
-/// Recursion measured faster than an explicit stack here: the call frames
-/// need no initialisation and hold only what is live. The depth is bounded
-/// by `MAX_DEPTH`.
+/// Recursion measured faster than an explicit stack here (275 vs 320
+/// ns/ray on the depth-9 sphere, at about the same instruction count): the
+/// call frames need no initialisation and hold only what is live, and the
+/// loop's frame round trips through memory sit on its critical path. The
+/// depth is bounded by `MAX_DEPTH`.
 fn walk(w: &mut Walker, n: Node, node: u32, seg: &Seg, live: u8, depth: usize) -> bool {
     debug_assert!(
         child_order(live, w.setup.octant).chain,
