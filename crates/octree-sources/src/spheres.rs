@@ -119,6 +119,54 @@ impl SphereSet {
         &self.balls
     }
 
+    /// The first point where the ray `o + t d` (`d` of unit length, `t >= 0`)
+    /// meets the union: the distance `t` and the outward unit normal of the
+    /// ball hit there. A ray starting inside a ball hits at `t = 0`. O(log n)
+    /// typical, no allocation.
+    pub fn first_hit(&self, o: [f64; 3], d: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        let inv = d.map(|c| 1.0 / c);
+        let mut best_t = f64::INFINITY;
+        let mut best_i = usize::MAX;
+        let mut stack = NodeStack::root();
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n];
+            match slab_entry(&node.aabb, o, inv) {
+                Some(t) if t < best_t => {}
+                _ => continue,
+            }
+            if node.count > 0 {
+                for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
+                    if let Some(t) = ball_hit(&self.balls[i as usize], o, d)
+                        && t < best_t
+                    {
+                        best_t = t;
+                        best_i = i as usize;
+                    }
+                }
+            } else {
+                stack.push(node.first);
+                stack.push(node.first + 1);
+            }
+        }
+        (best_i != usize::MAX).then(|| {
+            let c = self.balls[best_i].centre;
+            let p = [0, 1, 2].map(|a| o[a] + best_t * d[a] - c[a]);
+            let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt().max(1e-300);
+            (best_t, p.map(|x| x / l))
+        })
+    }
+
+    /// The smallest signed distance `|p - c| - r` over the balls, and the
+    /// outward unit normal at `p` of the ball that gives it (the normal the
+    /// builder stores for a boundary cell centred at `p`).
+    pub fn nearest_surface(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        let (i, sd) = self.nearest(p);
+        let c = self.balls[i].centre;
+        let v = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        (sd, if l > 0.0 { v.map(|x| x / l) } else { [0.0, 0.0, 1.0] })
+    }
+
     fn ball_box(b: &Ball) -> Aabb {
         let r = b.radius;
         let c = b.centre;
@@ -300,6 +348,43 @@ impl Solid for SphereSet {
             colour: ball.colour,
         }
     }
+}
+
+/// Entry parameter of the ray into a box (clamped to 0), if it meets the box
+/// at some `t >= 0`. NaN (an origin on a plane of a parallel ray) keeps the
+/// other bound.
+fn slab_entry(b: &Aabb, o: [f64; 3], inv: [f64; 3]) -> Option<f64> {
+    let mut t0 = 0.0f64;
+    let mut t1 = f64::INFINITY;
+    for a in 0..3 {
+        let (mut ta, mut tb) = ((b.min[a] - o[a]) * inv[a], (b.max[a] - o[a]) * inv[a]);
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+        }
+        if ta > t0 {
+            t0 = ta;
+        }
+        if tb < t1 {
+            t1 = tb;
+        }
+    }
+    (t0 <= t1).then_some(t0)
+}
+
+/// First `t >= 0` where the unit ray meets the ball (0 from inside).
+fn ball_hit(b: &Ball, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
+    let oc = [o[0] - b.centre[0], o[1] - b.centre[1], o[2] - b.centre[2]];
+    let bb = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
+    let c = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - b.radius * b.radius;
+    if c <= 0.0 {
+        return Some(0.0);
+    }
+    let disc = bb * bb - c;
+    if disc < 0.0 || bb > 0.0 {
+        return None;
+    }
+    let t = -bb - disc.sqrt();
+    (t >= 0.0).then_some(t)
 }
 
 #[cfg(test)]

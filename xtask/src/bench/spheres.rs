@@ -18,21 +18,10 @@ pub struct Ball {
     pub radius: f64,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    lo: [f64; 3],
-    hi: [f64; 3],
-    /// Leaf: balls `order[first..first + count]`; inner (`count == 0`):
-    /// children `first`, `first + 1`.
-    first: u32,
-    count: u32,
-}
-
-/// The union of balls with a hierarchy for first-hit queries.
+/// The union of balls, with `octree_sources::spheres::SphereSet`'s hierarchy for
+/// first-hit and nearest-surface queries.
 pub struct Exact {
-    balls: Vec<Ball>,
-    order: Vec<u32>,
-    nodes: Vec<Node>,
+    set: octree_sources::spheres::SphereSet,
     /// Where the balls came from (for the report).
     pub origin: String,
 }
@@ -46,119 +35,32 @@ pub struct ExactHit {
     pub normal: [f64; 3],
 }
 
-const LEAF: usize = 4;
-
 impl Exact {
     pub fn new(balls: Vec<Ball>, origin: String) -> Option<Exact> {
-        if balls.is_empty() {
-            return None;
-        }
-        let mut e = Exact {
-            order: (0..balls.len() as u32).collect(),
-            balls,
-            nodes: vec![Node {
-                lo: [0.0; 3],
-                hi: [0.0; 3],
-                first: 0,
-                count: 0,
-            }],
-            origin,
-        };
-        let n = e.balls.len();
-        e.split(0, 0, n);
-        Some(e)
+        let balls = balls
+            .into_iter()
+            .map(|b| octree_sources::spheres::Ball {
+                centre: b.centre,
+                radius: b.radius,
+                colour: [0; 3],
+            })
+            .collect();
+        let set = octree_sources::spheres::SphereSet::new(balls).ok()?;
+        Some(Exact { set, origin })
     }
 
     #[cfg(test)]
     fn n_balls(&self) -> usize {
-        self.balls.len()
-    }
-
-    fn split(&mut self, node: usize, lo: usize, hi: usize) {
-        let mut bmin = [f64::INFINITY; 3];
-        let mut bmax = [f64::NEG_INFINITY; 3];
-        let mut cmin = [f64::INFINITY; 3];
-        let mut cmax = [f64::NEG_INFINITY; 3];
-        for &i in &self.order[lo..hi] {
-            let b = self.balls[i as usize];
-            for a in 0..3 {
-                bmin[a] = bmin[a].min(b.centre[a] - b.radius);
-                bmax[a] = bmax[a].max(b.centre[a] + b.radius);
-                cmin[a] = cmin[a].min(b.centre[a]);
-                cmax[a] = cmax[a].max(b.centre[a]);
-            }
-        }
-        self.nodes[node].lo = bmin;
-        self.nodes[node].hi = bmax;
-        if hi - lo <= LEAF {
-            self.nodes[node].first = lo as u32;
-            self.nodes[node].count = (hi - lo) as u32;
-            return;
-        }
-        let axis = (0..3)
-            .max_by(|&a, &b| (cmax[a] - cmin[a]).total_cmp(&(cmax[b] - cmin[b])))
-            .unwrap_or(0);
-        let mid = (lo + hi) / 2;
-        let balls = &self.balls;
-        self.order[lo..hi].select_nth_unstable_by(mid - lo, |&i, &j| {
-            balls[i as usize].centre[axis].total_cmp(&balls[j as usize].centre[axis])
-        });
-        let left = self.nodes.len();
-        let blank = self.nodes[node];
-        self.nodes.push(blank);
-        self.nodes.push(blank);
-        self.nodes[node].first = left as u32;
-        self.nodes[node].count = 0;
-        self.split(left, lo, mid);
-        self.split(left + 1, mid, hi);
+        self.set.balls().len()
     }
 
     /// The first hit of `o + t d` (`d` unit length, `t >= 0`) with the union.
     /// A ray starting inside a ball hits at `t = 0`.
     pub fn first_hit(&self, o: [f64; 3], d: [f64; 3]) -> Option<ExactHit> {
-        let inv = d.map(|c| 1.0 / c);
-        let mut best_t = f64::INFINITY;
-        let mut best_i = usize::MAX;
-        let mut stack = [0u32; 64];
-        let mut sp = 1;
-        while sp > 0 {
-            sp -= 1;
-            let node = self.nodes[stack[sp] as usize];
-            match slab(&node, o, inv) {
-                Some(t) if t < best_t => {}
-                _ => continue,
-            }
-            if node.count > 0 {
-                for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
-                    let b = self.balls[i as usize];
-                    if let Some(t) = ball_hit(&b, o, d)
-                        && t < best_t
-                    {
-                        best_t = t;
-                        best_i = i as usize;
-                    }
-                }
-            } else if sp + 2 <= stack.len() {
-                stack[sp] = node.first;
-                stack[sp + 1] = node.first + 1;
-                sp += 2;
-            }
-        }
-        (best_i != usize::MAX).then(|| {
-            let b = self.balls[best_i];
-            let p = [0, 1, 2].map(|a| o[a] + best_t * d[a] - b.centre[a]);
-            let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt().max(1e-300);
-            ExactHit {
-                t: best_t,
-                normal: p.map(|c| c / l),
-            }
-        })
+        self.set.first_hit(o, d).map(|(t, normal)| ExactHit { t, normal })
     }
 
-    /// The outward normal of the ball whose surface passes nearest to `p`
-    /// (signed distance `|p - c| - r` smallest): the normal the builder
-    /// stores for a boundary cell centred at `p`. Brute force over the
-    /// hierarchy's candidates.
+    /// The outward normal of the ball whose surface passes nearest to `p`.
     pub fn nearest_normal(&self, p: [f64; 3]) -> [f64; 3] {
         self.nearest(p).1
     }
@@ -166,39 +68,7 @@ impl Exact {
     /// The smallest signed distance `|p - c| - r` over the balls, and the
     /// outward normal of that ball at `p`.
     pub fn nearest(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
-        let mut best = (f64::INFINITY, 0usize);
-        let max_r = self.balls.iter().map(|b| b.radius).fold(0.0, f64::max);
-        let mut stack = [0u32; 64];
-        let mut sp = 1;
-        while sp > 0 {
-            sp -= 1;
-            let node = self.nodes[stack[sp] as usize];
-            let dist = (0..3)
-                .map(|a| (node.lo[a] - p[a]).max(p[a] - node.hi[a]).max(0.0).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            let bound = if dist > 0.0 { dist } else { -max_r };
-            if bound >= best.0 {
-                continue;
-            }
-            if node.count > 0 {
-                for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
-                    let b = self.balls[i as usize];
-                    let sd = dist3(p, b.centre) - b.radius;
-                    if sd < best.0 {
-                        best = (sd, i as usize);
-                    }
-                }
-            } else if sp + 2 <= stack.len() {
-                stack[sp] = node.first;
-                stack[sp + 1] = node.first + 1;
-                sp += 2;
-            }
-        }
-        let c = self.balls[best.1].centre;
-        let v = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
-        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        (best.0, if l > 0.0 { v.map(|x| x / l) } else { [0.0, 0.0, 1.0] })
+        self.set.nearest_surface(p)
     }
 
     /// Whether these balls are the surface of `tree` in its world frame:
@@ -232,28 +102,9 @@ fn dist3(p: [f64; 3], q: [f64; 3]) -> f64 {
     ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
 }
 
-/// Entry parameter of the ray into the node's box (clamped to 0), if it
-/// meets it at some `t >= 0`.
-fn slab(n: &Node, o: [f64; 3], inv: [f64; 3]) -> Option<f64> {
-    let mut t0 = 0.0f64;
-    let mut t1 = f64::INFINITY;
-    for a in 0..3 {
-        let (mut ta, mut tb) = ((n.lo[a] - o[a]) * inv[a], (n.hi[a] - o[a]) * inv[a]);
-        if ta > tb {
-            std::mem::swap(&mut ta, &mut tb);
-        }
-        // NaN (origin on a plane of a parallel ray) keeps the other bound.
-        if ta > t0 {
-            t0 = ta;
-        }
-        if tb < t1 {
-            t1 = tb;
-        }
-    }
-    (t0 <= t1).then_some(t0)
-}
-
-/// First `t >= 0` where the unit ray meets the ball (0 from inside).
+/// First `t >= 0` where the unit ray meets the ball (0 from inside): the
+/// brute-force oracle of the tests.
+#[cfg(test)]
 fn ball_hit(b: &Ball, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
     let oc = [o[0] - b.centre[0], o[1] - b.centre[1], o[2] - b.centre[2]];
     let bb = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
