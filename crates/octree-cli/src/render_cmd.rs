@@ -193,6 +193,7 @@ fn print_stats(out: &mut impl Write, loaded: &input::Loaded, a: &RenderArgs, s: 
     writeln!(out, "  from a fork    {}", s.fork_restarts)?;
     writeln!(out, "  fallbacks      {}", s.fallbacks)?;
     writeln!(out, "interpolated     {}", s.interpolated)?;
+    writeln!(out, "culled           {}", s.culled)?;
     writeln!(out, "effective rays   {}", s.effective_rays)?;
     writeln!(out, "hits             {}", s.hits)?;
     if s.leaves_drawn > 0 {

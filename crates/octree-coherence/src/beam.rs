@@ -1,24 +1,20 @@
 //! The exact certificate behind `--schedule exact`: a conservative cone
-//! over a block of pixel rays, and the *clearance* of the cone outside a
-//! fork box.
+//! over a block of pixel rays, and its *clearance*: a lower bound `Z` of
+//! the depth along the cone's axis of every occupied leaf that meets it.
 //!
 //! Argument (written out in `docs/COHERENCE.md`): every ray of the block
-//! lies inside the cone. Let `D` be a lower bound of the distance from the
-//! eye to every occupied leaf that meets the cone and lies outside the fork
-//! box `F`. If a ray restarted in `F` finds a hit whose entry lies nearer
-//! than `D`, no leaf outside `F` can come before it (all their points are at
-//! least `D` away), and no leaf inside `F` can either (the subtree traversal
-//! is front to back): the hit is the full trace's hit. Otherwise the ray is
-//! traced again from the root. So the image equals full tracing by
-//! construction; only the speed depends on how often the test passes.
+//! lies inside the cone, so none of its points at axial depth below `Z`
+//! lies in an occupied leaf. A ray of direction `u` (unit) reaches axial
+//! depth `Z` at distance `Z / (axis . u)`; the part of the ray before that
+//! is empty, whatever the tree holds there.
 //!
 //! Conservative in floating point: the cone is widened by [`MARGIN`]
 //! integer units (far more than the fixed-point rounding of a ray, 2^-15
-//! units) and distances are lowered by the same margin.
+//! units) and depths are lowered by the same margin.
 //!
 //! Not here: pixels (the renderer gives the cone's corner directions).
 
-use octree_core::{CellBox, Child, Tree};
+use octree_core::{CellBox, Child, ROOT_EDGE, Tree};
 use octree_trace::Stats;
 
 /// Slack, integer units, by which the cone is widened and distances are
@@ -31,6 +27,8 @@ pub const MARGIN: f64 = 1e-3;
 pub struct Cone {
     eye: [f64; 3],
     normals: [[f64; 3]; 4],
+    /// Unit direction of the mean of the corner directions.
+    axis: [f64; 3],
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -74,7 +72,20 @@ impl Cone {
             }
             normals[k] = n;
         }
-        Some(Cone { eye, normals })
+        // Pointed: every corner ahead of the eye along the axis.
+        if c.iter().any(|d| dot(*d, centre) <= 1e-9) {
+            return None;
+        }
+        Some(Cone {
+            eye,
+            normals,
+            axis: centre,
+        })
+    }
+
+    /// The unit axis: the direction of the mean of the corner directions.
+    pub fn axis(&self) -> [f64; 3] {
+        self.axis
     }
 
     /// Whether the closed box `[lo, hi]` may meet the cone (widened by
@@ -88,23 +99,161 @@ impl Cone {
         })
     }
 
-    /// Distance from the eye to the closed box `[lo, hi]` (0 inside),
-    /// lowered by [`MARGIN`].
+    /// The least depth along the axis of the closed box `[lo, hi]`, lowered
+    /// by [`MARGIN`] (negative for a box behind or around the eye).
     #[inline]
-    pub fn distance(&self, lo: [f64; 3], hi: [f64; 3]) -> f64 {
-        let mut d2 = 0.0;
-        for a in 0..3 {
-            let e = self.eye[a];
-            let g = if e < lo[a] {
-                lo[a] - e
-            } else if e > hi[a] {
-                e - hi[a]
-            } else {
-                0.0
-            };
-            d2 += g * g;
+    pub fn depth(&self, lo: [f64; 3], hi: [f64; 3]) -> f64 {
+        let p = [0, 1, 2].map(|a| if self.axis[a] >= 0.0 { lo[a] } else { hi[a] });
+        dot(self.axis, [p[0] - self.eye[0], p[1] - self.eye[1], p[2] - self.eye[2]]) - MARGIN
+    }
+
+    /// The distance along a ray from the eye with unit direction `u` (inside
+    /// the cone) at which it reaches axial depth `z`, lowered by
+    /// [`MARGIN`]; 0 when `z` is not ahead of the eye.
+    #[inline]
+    pub fn distance_at_depth(&self, u: [f64; 3], z: f64) -> f64 {
+        let c = dot(self.axis, u);
+        if z <= MARGIN || c <= 0.0 {
+            return 0.0;
         }
-        (d2.sqrt() - MARGIN).max(0.0)
+        ((z - MARGIN) / c - MARGIN).max(0.0)
+    }
+}
+
+/// Per-cone constants of the clearance search: every box test is a few
+/// multiply-adds of values carried down from the parent.
+struct Search<'a> {
+    tree: &'a Tree,
+    /// Sum of the positive (planes) or negative (axis) components: the
+    /// offset, per unit of edge, of the box corner each test uses.
+    corner: [f64; 5],
+    /// Per child index, per test: the normal (or axis) dotted with the
+    /// child's offset bits (`x << 2 | y << 1 | z`).
+    offset: [[f64; 5]; 8],
+    /// The children by their axial offset, nearest first.
+    order: [u8; 8],
+    max_depth: u8,
+    /// Nodes whose edge is below `slope` times their depth count as occupied.
+    slope: f64,
+    best: f64,
+    visited: u64,
+}
+
+/// How far [`clearance`] searches: every limit gives a smaller, still
+/// valid bound for less work.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Nodes at this depth count as occupied leaves.
+    pub max_depth: u8,
+    /// Nodes whose edge is below `slope` times their axial depth count as
+    /// occupied leaves (the cone's width there is about that size when
+    /// `slope` is its angular width): 0 for none.
+    pub slope: f64,
+    /// The bound returned is at most `cap` (`f64::INFINITY` for none): a
+    /// caller that only needs the bound up to some depth saves the search
+    /// beyond it. With a finite cap, the result no longer tells that the
+    /// cone meets nothing.
+    pub cap: f64,
+}
+
+impl Limits {
+    /// No limits: the exact clearance.
+    pub const NONE: Limits = Limits {
+        max_depth: octree_core::MAX_DEPTH,
+        slope: 0.0,
+        cap: f64::INFINITY,
+    };
+}
+
+/// A lower bound of the axial depth ([`Cone::depth`]) of every occupied leaf
+/// that meets `cone`, or `f64::INFINITY` when none does: then no ray inside
+/// the cone hits anything. Integer units. Nodes at `max_depth` count as
+/// occupied leaves (a looser bound for a cheaper search). Front to back with
+/// pruning: boxes no nearer than the best bound so far are not opened.
+/// `stats.nodes_visited` counts the nodes opened.
+pub fn clearance(tree: &Tree, cone: &Cone, limits: Limits, stats: &mut Stats) -> f64 {
+    let max_depth = limits.max_depth;
+    let (lo, hi) = bounds(&CellBox::ROOT);
+    if !cone.meets(lo, hi) {
+        return f64::INFINITY;
+    }
+    let root_depth = cone.depth(lo, hi);
+    let mut dirs = [[0.0; 3]; 5];
+    dirs[..4].copy_from_slice(&cone.normals);
+    dirs[4] = cone.axis;
+    let corner = [0, 1, 2, 3, 4].map(|k| {
+        let d = dirs[k];
+        let pick = |x: f64| if k < 4 { x.max(0.0) } else { x.min(0.0) };
+        pick(d[0]) + pick(d[1]) + pick(d[2])
+    });
+    let offset = [0u8, 1, 2, 3, 4, 5, 6, 7].map(|c| {
+        [0, 1, 2, 3, 4].map(|k| {
+            let d = dirs[k];
+            d[0] * ((c >> 2) & 1) as f64 + d[1] * ((c >> 1) & 1) as f64 + d[2] * (c & 1) as f64
+        })
+    });
+    let base = [0, 1, 2, 3, 4].map(|k| dot(dirs[k], [-cone.eye[0], -cone.eye[1], -cone.eye[2]]));
+    let mut order = [0u8, 1, 2, 3, 4, 5, 6, 7];
+    order.sort_by(|&a, &b| offset[a as usize][4].total_cmp(&offset[b as usize][4]));
+    let mut s = Search {
+        tree,
+        corner,
+        offset,
+        order,
+        max_depth,
+        slope: limits.slope,
+        best: limits.cap,
+        visited: 0,
+    };
+    match tree.root_child() {
+        Child::Empty => {}
+        Child::Leaf { .. } => s.best = s.best.min(root_depth),
+        Child::Node(_) if max_depth == 0 => s.best = s.best.min(root_depth),
+        Child::Node(i) => s.visit(i, 0, ROOT_EDGE as f64, base),
+    }
+    stats.nodes_visited += s.visited;
+    s.best
+}
+
+impl Search<'_> {
+    /// Open `node` at `depth` whose box has edge `edge` and whose lowest
+    /// corner gives the values `base` (four plane values, then the axial
+    /// depth, each of the corner itself).
+    fn visit(&mut self, node: u32, depth: u8, edge: f64, base: [f64; 5]) {
+        self.visited += 1;
+        let n = *self.tree.node(node);
+        let half = edge * 0.5;
+        let mask = n.child_mask();
+        // The children of one box differ in depth by their offsets only, so
+        // `order` (by the axis' offset) is nearest first: stop at the first
+        // child no nearer than the best bound.
+        let order = self.order;
+        for c in order {
+            if mask & (1 << c) == 0 {
+                continue;
+            }
+            let o = &self.offset[c as usize];
+            let z = base[4] + half * (o[4] + self.corner[4]) - MARGIN;
+            if z >= self.best {
+                break;
+            }
+            let v = [
+                base[0] + half * o[0],
+                base[1] + half * o[1],
+                base[2] + half * o[2],
+                base[3] + half * o[3],
+                base[4] + half * o[4],
+            ];
+            if (0..4).any(|t| v[t] + half * self.corner[t] < -MARGIN) {
+                continue;
+            }
+            match n.child(c) {
+                Child::Empty => {}
+                Child::Leaf { .. } => self.best = z,
+                Child::Node(_) if depth + 1 >= self.max_depth || half < self.slope * z => self.best = z,
+                Child::Node(j) => self.visit(j, depth + 1, half, v),
+            }
+        }
     }
 }
 
@@ -112,73 +261,6 @@ fn bounds(cell: &CellBox) -> ([f64; 3], [f64; 3]) {
     let o = cell.origin().map(f64::from);
     let e = cell.edge() as f64;
     (o, [o[0] + e, o[1] + e, o[2] + e])
-}
-
-/// A lower bound of the distance from the cone's eye to every occupied leaf
-/// that meets `cone` and does not lie inside `skip`, or `cap` when there is
-/// none nearer than `cap`. Integer units. Front-to-back with pruning: boxes
-/// farther than the best bound so far are not opened. `stats.nodes_visited`
-/// counts the nodes opened.
-pub fn clearance(tree: &Tree, cone: &Cone, skip: Option<CellBox>, cap: f64, stats: &mut Stats) -> f64 {
-    let mut best = cap;
-    let (lo, hi) = bounds(&CellBox::ROOT);
-    if !cone.meets(lo, hi) || cone.distance(lo, hi) >= best {
-        return best;
-    }
-    match tree.root_child() {
-        Child::Empty => best,
-        Child::Leaf { .. } => {
-            if skip == Some(CellBox::ROOT) {
-                best
-            } else {
-                cone.distance(lo, hi).min(best)
-            }
-        }
-        Child::Node(i) => {
-            if skip != Some(CellBox::ROOT) {
-                visit(tree, cone, skip, i, CellBox::ROOT, &mut best, stats);
-            }
-            best
-        }
-    }
-}
-
-fn visit(tree: &Tree, cone: &Cone, skip: Option<CellBox>, node: u32, cell: CellBox, best: &mut f64, stats: &mut Stats) {
-    stats.nodes_visited += 1;
-    let n = tree.node(node);
-    // Children that may matter, nearest first.
-    let mut kids: [(f64, u8); 8] = [(0.0, 0); 8];
-    let mut k = 0;
-    for c in 0..8u8 {
-        if n.child_mask() & (1 << c) == 0 {
-            continue;
-        }
-        let child = cell.child(c);
-        if Some(child) == skip {
-            continue;
-        }
-        let (lo, hi) = bounds(&child);
-        if !cone.meets(lo, hi) {
-            continue;
-        }
-        let d = cone.distance(lo, hi);
-        if d < *best {
-            kids[k] = (d, c);
-            k += 1;
-        }
-    }
-    let kids = &mut kids[..k];
-    kids.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    for &(d, c) in kids.iter() {
-        if d >= *best {
-            break;
-        }
-        match n.child(c) {
-            Child::Empty => {}
-            Child::Leaf { .. } => *best = best.min(d),
-            Child::Node(j) => visit(tree, cone, skip, j, cell.child(c), best, stats),
-        }
-    }
 }
 
 #[cfg(test)]
@@ -202,7 +284,7 @@ mod tests {
     }
 
     #[test]
-    fn clearance_is_a_lower_bound_and_skip_hides_the_box() {
+    fn clearance_is_a_lower_bound() {
         // A box solid in the unit frame: integer coordinates = world.
         let solid = BoxSolid {
             aabb: Aabb::new([6000.0, 6000.0, 6000.0], [10000.0, 10000.0, 10000.0]),
@@ -218,15 +300,35 @@ mod tests {
         let eye = [8000.0, 8000.0, -5000.0];
         let cone = cone_towards(eye, [8000.0, 8000.0, 8000.0], 0.01);
         let mut st = Stats::default();
-        let d = clearance(&tree, &cone, None, f64::INFINITY, &mut st);
-        // The front face is at z = 6000: distance 11000 from the eye, less the
-        // voxel the boundary layer starts in.
-        assert!(d <= 11000.0 && d > 11000.0 - 300.0, "clearance {d}");
+        let z = clearance(&tree, &cone, Limits::NONE, &mut st);
+        // The front face is at z = 6000: depth 11000 from the eye, less the
+        // voxel (256 units) the boundary layer starts in.
+        assert!(z <= 11000.0 && z > 11000.0 - 300.0, "clearance {z}");
+        // A shallower search gives a bound no larger.
+        for d in 0..6 {
+            let lim = Limits {
+                max_depth: d,
+                ..Limits::NONE
+            };
+            let zd = clearance(&tree, &cone, lim, &mut st);
+            assert!(zd <= z, "depth {d}: {zd} > {z}");
+        }
         // A cone pointing away sees nothing.
         let away = cone_towards(eye, [8000.0, 8000.0, -9000.0], 0.01);
-        assert_eq!(clearance(&tree, &away, None, 1e9, &mut st), 1e9);
-        // Skipping the root hides everything.
-        assert_eq!(clearance(&tree, &cone, Some(CellBox::ROOT), 1e9, &mut st), 1e9);
+        assert_eq!(clearance(&tree, &away, Limits::NONE, &mut st), f64::INFINITY);
+        // A footprint stop and a cap give no larger bounds.
+        for slope in [0.001, 0.01, 0.1] {
+            let lim = Limits { slope, ..Limits::NONE };
+            assert!(clearance(&tree, &cone, lim, &mut st) <= z);
+        }
+        let lim = Limits {
+            cap: 5000.0,
+            ..Limits::NONE
+        };
+        assert_eq!(clearance(&tree, &cone, lim, &mut st), 5000.0);
+        // Along the axis, distance = depth (less the margins).
+        let d = cone.distance_at_depth(cone.axis(), 1000.0);
+        assert!((d - 1000.0).abs() < 0.01);
     }
 
     #[test]

@@ -14,8 +14,10 @@
 
 pub mod beam;
 pub mod fork;
+pub mod locate;
 pub mod plan;
 
-pub use beam::{Cone, clearance};
+pub use beam::{Cone, Limits, clearance};
+pub use locate::Locator;
 pub use fork::{Restart, Trajectory, fork_depth, trace_between};
 pub use plan::{Step, area_plan, linear_plan};

@@ -68,11 +68,14 @@ fn main() {
     }
     println!("{w}x{h} depth {depth}, {threads} thread(s)");
     let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
-    let full_secs = (0..reps)
+    let only = std::env::var("ONLY").ok();
+    // With ONLY set, only that schedule is timed (for CPU-time measurements
+    // of one schedule from outside).
+    let full_reps = if only.is_some() { 1 } else { reps };
+    let full_secs = (0..full_reps)
         .map(|_| render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap().stats.seconds)
         .fold(f64::INFINITY, f64::min);
-    println!("times: the fastest of {reps} runs each (REPS=n to change)");
-    let only = std::env::var("ONLY").ok();
+    println!("times: the fastest of {reps} runs each (REPS=n to change; ONLY=name for one schedule)");
     for s in &list {
         if only.as_deref().is_some_and(|o| o != s.name()) {
             continue;

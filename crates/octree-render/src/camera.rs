@@ -144,6 +144,12 @@ impl Camera {
         self.fov_y
     }
 
+    /// The angle one pixel spans at the image centre, radians (what a
+    /// pixel's cone widens by per unit of distance).
+    pub fn pixel_angle(&self) -> f64 {
+        2.0 * self.tan_half / self.height as f64
+    }
+
     /// Image width, pixels.
     pub fn width(&self) -> u32 {
         self.width

@@ -21,11 +21,11 @@
 //!
 //! Not here: the trajectory machinery itself (`octree-coherence`).
 
-use octree_coherence::{Cone, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between};
-use octree_core::CellBox;
-use octree_trace::{Path, Stats, trace_from};
+use octree_coherence::{Cone, Limits, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between};
+use octree_core::ROOT_EDGE;
+use octree_trace::{Stats, trace, trace_resume};
 
-use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut};
+use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut, TraceOrigin};
 
 /// Which coherence schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -100,27 +100,25 @@ impl TileState {
     }
 }
 
-/// The exact schedule's certificate for one block.
-#[derive(Clone, Copy)]
-struct Block {
-    /// Path to the fork node of the block's corners and its depth; `None`
-    /// when a corner misses or they fork at the root.
-    fork: Option<(Path, usize)>,
-    /// Clearance of the block's cone outside the fork box, integer units.
-    clear: f64,
-}
-
 impl Schedule for CoherentSchedule {
     fn name(&self) -> &str {
         &self.name
     }
 
     fn tile_size(&self) -> [u32; 2] {
-        let side = 16 * self.spacing + 1;
+        // The paper's schedules share their edge pixels between blocks, the
+        // exact schedule's blocks do not.
+        let side = match self.kind {
+            Coherence::Exact => 16 * self.spacing,
+            _ => 16 * self.spacing + 1,
+        };
         [side, side]
     }
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
+        if self.kind == Coherence::Exact {
+            return self.render_exact(ctx, tile, out);
+        }
         let n = tile.n_pixels();
         let mut st = TileState {
             tile,
@@ -142,20 +140,8 @@ impl Schedule for CoherentSchedule {
                     .collect()
             }
             Coherence::Area => area_plan(w, h, s),
-            // Every block needs its four corners before its first pixel: all
-            // references first, then the rest in area order.
-            Coherence::Exact => {
-                let (refs, rest): (Vec<Step>, Vec<Step>) =
-                    area_plan(w, h, s).into_iter().partition(|p| p.from.is_none());
-                refs.into_iter().chain(rest).collect()
-            }
+            Coherence::Exact => unreachable!("handled above"),
         };
-        // Blocks of the exact schedule, computed when first needed.
-        let (nbx, nby) = (
-            w.saturating_sub(1).div_ceil(s).max(1),
-            h.saturating_sub(1).div_ceil(s).max(1),
-        );
-        let mut blocks: Vec<Option<Block>> = vec![None; nbx * nby];
         for step in &plan {
             let (px, py) = st.pos(step.at);
             let Some((a, b)) = step.from else {
@@ -165,19 +151,7 @@ impl Schedule for CoherentSchedule {
             if self.tolerance > 0 && step.r == 2 && self.interpolate(&mut st, out, step.at, a, b) {
                 continue;
             }
-            match self.kind {
-                Coherence::Exact => {
-                    let (lx, ly) = ((px - tile.x0) as usize, (py - tile.y0) as usize);
-                    let (bx, by) = ((lx / s).min(nbx - 1), (ly / s).min(nby - 1));
-                    let bi = by * nbx + bx;
-                    if blocks[bi].is_none() {
-                        blocks[bi] = Some(self.block(ctx, &st, bx, by, out));
-                    }
-                    let block = blocks[bi].as_ref().expect("just computed");
-                    self.exact_pixel(ctx, &mut st, out, px, py, block);
-                }
-                _ => self.between(ctx, &mut st, out, px, py, a, b),
-            }
+            self.between(ctx, &mut st, out, px, py, a, b);
         }
     }
 }
@@ -274,129 +248,95 @@ impl CoherentSchedule {
         out.put(ctx, px, py, &PixelResult { ray, hit: t.hit, stats }, how);
     }
 
-    /// The certificate of block `(bx, by)` of the tile: the fork node of its
-    /// four corner references and the clearance of its cone outside it.
-    fn block(&self, ctx: &FrameContext<'_>, st: &TileState, bx: usize, by: usize, out: &mut TileOut) -> Block {
-        let tile = st.tile;
-        let s = self.spacing;
-        let x0 = tile.x0 + bx as u32 * s;
-        let y0 = tile.y0 + by as u32 * s;
-        let x1 = (x0 + s).min(tile.x0 + tile.width - 1);
-        let y1 = (y0 + s).min(tile.y0 + tile.height - 1);
-        let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
-        let none = Block { fork: None, clear: 0.0 };
-        if corners.iter().any(|&(x, y)| !st.done[st.idx(x, y)]) {
-            return none;
-        }
-        // The fork of the corners that hit. Corners that miss change nothing
-        // in the argument (it rests on the cone and the fork box only), so a
-        // block on a silhouette still restarts.
-        let trajs = corners.map(|(x, y)| &st.traj[st.idx(x, y)]);
-        let mut hitting = trajs.iter().filter(|t| t.hit.is_some());
-        let Some(first) = hitting.next() else { return none };
-        let common = hitting.fold(first.path.len as usize, |n, t| n.min(first.path.common_len(&t.path)));
-        if common == 0 {
-            return none;
-        }
-        let depth = common - 1;
-        let path = first.path;
-        let fork_cell: CellBox = path.cells[depth];
-        // The cone over the block's pixel centres, in the integer frame.
+    /// The exact schedule on one tile (`docs/COHERENCE.md`). Blocks of
+    /// `spacing x spacing` pixels; per block the clearance `D` of the cone
+    /// over its pixel rays against every occupied leaf
+    /// (`octree_coherence::clearance`): no ray of the block meets an occupied
+    /// leaf nearer than `D`. Per pixel the ray's point `P` at distance
+    /// `D - 2 MARGIN`, the deepest node whose box holds `P` with room to
+    /// spare, and a traversal of that node's subtree only (`trace_node`): the
+    /// ray before `P` is empty and after `P` it stays in the node's box until
+    /// it leaves it, so a hit there is the first hit. A miss there is traced
+    /// again from the root; a block whose cone meets nothing is a miss.
+    fn render_exact(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
+        let tree = ctx.tree();
         let cam = ctx.camera();
-        let frame = ctx.tree().frame();
+        let frame = tree.frame();
         let eye = frame.to_integer(cam.eye());
-        let dir = |x: u32, y: u32| cam.direction(x as f64 + 0.5, y as f64 + 0.5).map(|c| c * frame.scale());
-        // A single row or column spans no area: widen it by a hair.
-        let (ex, ey) = (if x1 == x0 { 0.01 } else { 0.0 }, if y1 == y0 { 0.01 } else { 0.0 });
-        let dirf = |x: f64, y: f64| cam.direction(x, y).map(|c| c * frame.scale());
-        let cx = |x: u32, e: f64| x as f64 + 0.5 + e;
-        let cone = Cone::new(
-            eye,
-            [
-                dirf(cx(x0, -ex), cx(y0, -ey)),
-                dirf(cx(x1, ex), cx(y0, -ey)),
-                dirf(cx(x1, ex), cx(y1, ey)),
-                dirf(cx(x0, -ex), cx(y1, ey)),
-            ],
-        );
-        let Some(cone) = cone else { return none };
-        // Only hits up to a little beyond the farthest corner can be
-        // accepted, so the search stops there.
-        let voxel = (1u32 << (14 - ctx.tree().depth() as u32)) as f64;
-        let far = corners
-            .iter()
-            .zip(trajs.iter())
-            .map(|(&(x, y), t)| {
-                let d = dir(x, y);
-                t.hit.map_or(0.0, |h| h.t) * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-            })
-            .fold(0.0, f64::max);
-        let cap = far * 1.01 + 4.0 * voxel;
-        let mut stats = Stats::default();
-        let clear = clearance(ctx.tree(), &cone, Some(fork_cell), cap, &mut stats);
-        // The cone traversal is work of the schedule: count its nodes.
-        out.record(
-            &PixelResult {
-                ray: ctx.pixel_ray(x0, y0),
-                hit: None,
-                stats,
-            },
-            crate::schedule::TraceOrigin::Fork,
-        );
-        Block {
-            fork: Some((path, depth)),
-            clear,
-        }
-    }
-
-    /// An exact-schedule pixel: restart at the block's fork node, accept the
-    /// hit if it is nearer than the clearance, else trace from the root.
-    fn exact_pixel(
-        &self,
-        ctx: &FrameContext<'_>,
-        st: &mut TileState,
-        out: &mut TileOut,
-        px: u32,
-        py: u32,
-        block: &Block,
-    ) {
-        let ray = ctx.pixel_ray(px, py);
-        let i = st.idx(px, py);
-        let mut stats = Stats::default();
-        st.done[i] = true;
-        // Trace straight into the store: no trajectory is copied.
-        let t = &mut st.traj[i];
-        let Some(r) = ray.index else {
-            *t = Trajectory::default();
-            out.put(ctx, px, py, &PixelResult { ray, hit: None, stats }, Provenance::Traced);
-            return;
-        };
-        let mut how = Provenance::Traced;
-        if let Some((path, depth)) = &block.fork {
-            out.record_fork_depth(*depth);
-            t.hit = trace_from(ctx.tree(), &r, path, *depth, &mut t.path, &mut stats);
-            let d = r.dir();
-            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            if let Some(h) = t.hit
-                && h.t * len < block.clear - octree_coherence::beam::MARGIN
-            {
-                out.put(
-                    ctx,
-                    px,
-                    py,
-                    &PixelResult { ray, hit: t.hit, stats },
-                    Provenance::Restarted,
+        let scale = frame.scale();
+        let dirf = |x: f64, y: f64| cam.direction(x, y).map(|c| c * scale);
+        let mut loc = Locator::new(tree);
+        let s = self.spacing;
+        let up: usize = std::env::var("OCTANT_EXACT_UP").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+        // Voxel edge, integer units; the hit distance of the last traced pixel.
+        let voxel = (1u32 << (14 - tree.depth() as u32)) as f64;
+        let mut predicted = 0.0f64;
+        let pixel_angle = cam.pixel_angle();
+        let dot3 = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let max_depth: u8 = std::env::var("OCTANT_CONE_DEPTH").ok().and_then(|v| v.parse().ok()).unwrap_or(tree.depth());
+        let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
+        let margin = octree_coherence::beam::MARGIN;
+        for by in (tile.y0..ye).step_by(s as usize) {
+            let y1 = (by + s).min(ye) - 1;
+            for bx in (tile.x0..xe).step_by(s as usize) {
+                let x1 = (bx + s).min(xe) - 1;
+                // A single row or column spans no area: widen it by a hair.
+                let (ex, ey) = (if x1 == bx { 0.01 } else { 0.0 }, if y1 == by { 0.01 } else { 0.0 });
+                let c = |p: u32, e: f64| p as f64 + 0.5 + e;
+                let cone = Cone::new(
+                    eye,
+                    [
+                        dirf(c(bx, -ex), c(by, -ey)),
+                        dirf(c(x1, ex), c(by, -ey)),
+                        dirf(c(x1, ex), c(y1, ey)),
+                        dirf(c(bx, -ex), c(y1, ey)),
+                    ],
                 );
-                return;
+                let clear = cone.map(|k| {
+                    let mut cs = Stats::default();
+                    let env = |n: &str, d: f64| std::env::var(n).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
+                    let slope = env("OCTANT_SLOPE", 0.0) * pixel_angle * s as f64;
+                    let capv = if predicted > 0.0 { predicted * scale * dot3(k.axis(), cam.direction(bx as f64 + 0.5, by as f64 + 0.5)) + env("OCTANT_CAP", 1e12) * voxel } else { f64::INFINITY };
+                    let z = clearance(tree, &k, Limits { max_depth, slope, cap: capv }, &mut cs);
+                    if std::env::var_os("NOCONE").is_none() { out.record_work(&cs); }
+                    (k, z)
+                });
+                for py in by..=y1 {
+                    for px in bx..=x1 {
+                        let ray = ctx.pixel_ray(px, py);
+                        let mut stats = Stats::default();
+                        let (Some(r), Some((cone, z))) = (ray.index, clear) else {
+                            let hit = ray.index.as_ref().and_then(|r| trace(tree, r, &mut stats));
+                            out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
+                            continue;
+                        };
+                        if z == f64::INFINITY {
+                            out.write(px, py, ctx.resolve(&PixelResult { ray, hit: None, stats }, Provenance::Culled));
+                            continue;
+                        }
+                        // Resume at P, the ray's point just before the
+                        // clearance: nothing occupied lies before it.
+                        let w = ray.world.dir();
+                        let t = (cone.distance_at_depth(w, z) - margin).max(0.0);
+                        let p = [0, 1, 2].map(|a| eye[a] + t * w[a]);
+                        if let Some(at) = loc.resume_at(p, margin) {
+                            out.record_fork_depth(at.nodes.len() - 1);
+                            let hit = trace_resume(tree, &r, &at, &mut stats);
+                            if let Some(h) = hit {
+                                predicted = h.t;
+                            }
+                            out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Restarted);
+                            continue;
+                        }
+                        let how = Provenance::Traced;
+                        let hit = trace(tree, &r, &mut stats);
+                        if let Some(h) = hit {
+                            predicted = h.t;
+                        }
+                        out.put(ctx, px, py, &PixelResult { ray, hit, stats }, how);
+                    }
+                }
             }
-            out.record(
-                &PixelResult { ray, hit: None, stats },
-                crate::schedule::TraceOrigin::Fork,
-            );
-            stats = Stats::default();
-            how = Provenance::FellBack;
         }
-        t.hit = octree_trace::trace_path(ctx.tree(), &r, &mut t.path, &mut stats);
-        out.put(ctx, px, py, &PixelResult { ray, hit: t.hit, stats }, how);
     }
 }

@@ -78,6 +78,9 @@ pub struct FrameStats {
     pub mean_fork_depth: f64,
     /// Pixels filled by interpolation, not traced.
     pub interpolated: u64,
+    /// Pixels proven to miss without tracing (the exact schedule's empty
+    /// cones).
+    pub culled: u64,
     /// Pixels whose ray meets the scene box (the paper's effective rays).
     pub effective_rays: u64,
     /// Pixels showing a hit.
@@ -120,6 +123,7 @@ impl FrameStats {
                 t.fork_depth_sum as f64 / t.fork_restarts as f64
             },
             interpolated: t.interpolated,
+            culled: t.culled,
             hits: t.hits,
             nodes_visited: t.nodes_visited,
             leaves_tested: t.leaves_tested,

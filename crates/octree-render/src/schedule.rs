@@ -98,6 +98,9 @@ pub enum Provenance {
     Interpolated = 4,
     /// Drawn by the back-to-front direct renderer (no ray traced).
     Drawn = 5,
+    /// A miss proven without tracing: the exact schedule's cone over the
+    /// pixel's block meets no occupied leaf.
+    Culled = 6,
 }
 
 /// Where a traversal started.
@@ -163,6 +166,8 @@ pub struct TileStats {
     pub leaves_tested: u64,
     /// Sum of the fork depths of the restarts (for the mean).
     pub fork_depth_sum: u64,
+    /// Pixels proven to miss without a traversal.
+    pub culled: u64,
 }
 
 impl TileStats {
@@ -176,6 +181,7 @@ impl TileStats {
         self.nodes_visited += o.nodes_visited;
         self.leaves_tested += o.leaves_tested;
         self.fork_depth_sum += o.fork_depth_sum;
+        self.culled += o.culled;
     }
 }
 
@@ -238,6 +244,14 @@ impl TileOut {
         self.stats.leaves_tested += res.stats.leaves_tested;
     }
 
+    /// Count work that is not a traversal of a pixel's ray (a certificate's
+    /// search): its nodes and leaves, no ray.
+    #[inline]
+    pub fn record_work(&mut self, stats: &Stats) {
+        self.stats.nodes_visited += stats.nodes_visited;
+        self.stats.leaves_tested += stats.leaves_tested;
+    }
+
     /// Count the depth of the fork node a restart started at.
     #[inline]
     pub fn record_fork_depth(&mut self, depth: usize) {
@@ -262,6 +276,7 @@ impl TileOut {
         match pixel.how {
             Provenance::FellBack => self.stats.fallbacks += 1,
             Provenance::Interpolated => self.stats.interpolated += 1,
+            Provenance::Culled => self.stats.culled += 1,
             _ => {}
         }
     }

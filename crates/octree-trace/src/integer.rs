@@ -177,6 +177,110 @@ pub fn trace_from(
     )
 }
 
+/// No child: a [`Resume`] level whose point lies too near a split plane to
+/// name the child that holds it.
+pub const NO_CHILD: u8 = 8;
+
+/// Where a ray resumes: the branch of nodes whose boxes hold a point `P` of
+/// the ray, root first, and at each depth the child that holds `P`.
+#[derive(Clone, Copy, Debug)]
+pub struct Resume<'a> {
+    /// The node at each depth `0..=deepest` (`nodes[0]` the root node).
+    pub nodes: &'a [u32],
+    /// Their boxes.
+    pub cells: &'a [CellBox],
+    /// At each depth the child of `nodes[k]` that holds `P` with room to
+    /// spare, so that the ray crosses it at `P` ([`NO_CHILD`] when `P` lies
+    /// too near a split plane to say).
+    pub kids: &'a [u8],
+}
+
+/// The first hit of `ray` at or after a point `P` of it, for a caller who
+/// knows that no occupied leaf meets the ray before `P` (the exact
+/// schedule's certificate): the traversal resumes in the deepest box of
+/// `at`'s branch and walks outwards, at each depth only the children that
+/// come after the one holding `P` (the ones before it lie wholly before `P`,
+/// so they hold nothing on the ray). It never restarts and never falls back:
+/// when the deepest box holds nothing, its parent's later children follow,
+/// up to the root. Given the premise, the hit is [`trace`]'s hit.
+///
+/// # Panics
+/// If the three slices of `at` differ in length or are empty.
+pub fn trace_resume(tree: &Tree, ray: &IndexRay, at: &Resume<'_>, stats: &mut Stats) -> Option<Hit> {
+    let levels = at.nodes.len();
+    assert!(
+        levels > 0 && at.cells.len() == levels && at.kids.len() == levels,
+        "a resume branch has one node, box and child per depth"
+    );
+    if ray.misses() {
+        return None;
+    }
+    let setup = Setup::new(ray);
+    let mut w = Walker {
+        nodes: tree.nodes(),
+        setup,
+        visited: 0,
+        branch: [0; BRANCH],
+        kids: [0; BRANCH],
+        len: 0,
+        leaf: 0,
+        kind: NodeKind::BoundaryVoxel,
+    };
+    let mut found = None;
+    'levels: for k in (0..levels).rev() {
+        let Some(seg) = setup.seg_for(ray, at.cells[k]) else {
+            continue;
+        };
+        let state = setup.state(&seg);
+        w.visited += 1;
+        let n = w.nodes[at.nodes[k] as usize];
+        let skip = at.kids[k];
+        // Skip the crossed children up to and including the one holding P:
+        // the earlier ones lie before P, and that one was walked one level
+        // deeper (or is P's own empty cell at the deepest level; a leaf
+        // there is not skipped).
+        let deepest_leaf = k + 1 == levels && skip < 8 && n.leaf_mask() & (1 << skip) != 0;
+        let mut skipping = skip < 8 && state & (1 << skip) != 0 && !deepest_leaf;
+        let ord = child_order(state, setup.octant);
+        for &c in ord.children() {
+            if skipping {
+                skipping = c != skip;
+                continue;
+            }
+            let bit = 1u8 << c;
+            if n.child_mask() & bit == 0 {
+                continue;
+            }
+            if n.leaf_mask() & bit != 0 {
+                w.hit(&n, c, k);
+                found = Some((k, c));
+                break 'levels;
+            }
+            let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
+            let cs = setup.child_seg_clip(&seg, c);
+            let hit = if cs.wo == NO_CLIP {
+                let st = setup.state_fast(&cs.seg);
+                st != 0 && enter(&mut w, j, &cs.seg, st, k + 1)
+            } else {
+                let st = setup.state_direct(&cs);
+                st != 0 && walk_clip(&mut w, j, &cs, st, k + 1)
+            };
+            if hit {
+                found = Some((k, c));
+                break 'levels;
+            }
+        }
+    }
+    stats.nodes_visited += w.visited;
+    let (k, c) = found?;
+    stats.leaves_tested += 1;
+    let mut cell = at.cells[k].child(c);
+    for d in k + 1..w.len {
+        cell = cell.child(w.kids[d]);
+    }
+    Some(make_hit(ray, w.leaf, w.kind, cell))
+}
+
 /// The ray's state in one box: its points on the box's main planes in the
 /// box's local frame. Public so that benchmarks and coherence can compute a
 /// state byte for any box directly.

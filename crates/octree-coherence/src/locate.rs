@@ -1,0 +1,211 @@
+//! Point location with a cached branch: the deepest node whose box holds a
+//! point, found by descending from the deepest node the previous point
+//! shared. The exact schedule's per-pixel restart node.
+//!
+//! Consecutive pixels of a block ask for nearby points, so most queries
+//! start a level or two above the answer: the common depth of two points is
+//! read off the leading zeros of their coordinates' XOR.
+//!
+//! Not here: rays (the caller picks the point), certificates (`beam`).
+
+use octree_core::{CellBox, Child, MAX_DEPTH, ROOT_EDGE, Tree};
+use octree_trace::{NO_CHILD, Resume};
+
+/// Entries of a branch: nodes live at depths `0..MAX_DEPTH`.
+const BRANCH: usize = MAX_DEPTH as usize;
+
+/// The branch of nodes holding the last point located.
+#[derive(Clone, Debug)]
+pub struct Locator<'a> {
+    tree: &'a Tree,
+    nodes: [u32; BRANCH],
+    cells: [CellBox; BRANCH],
+    /// For [`Locator::resume_at`]: the child holding the point at each depth.
+    kids: [u8; BRANCH],
+    /// Valid entries of `nodes` / `cells` (0: the root is not a node).
+    len: usize,
+    /// The last point, integer units (each below `ROOT_EDGE`).
+    last: [u32; 3],
+    /// Node loads made so far (descent steps), for the statistics.
+    steps: u64,
+}
+
+impl<'a> Locator<'a> {
+    /// A locator for `tree`, with an empty cache.
+    pub fn new(tree: &'a Tree) -> Locator<'a> {
+        let mut l = Locator {
+            tree,
+            nodes: [0; BRANCH],
+            cells: [CellBox::ROOT; BRANCH],
+            kids: [NO_CHILD; BRANCH],
+            len: 0,
+            last: [0; 3],
+            steps: 0,
+        };
+        if let Child::Node(i) = tree.root_child() {
+            l.nodes[0] = i;
+            l.len = 1;
+            l.descend(0);
+        }
+        l
+    }
+
+    /// Locate the integer point `q` (coordinates `< ROOT_EDGE`): afterwards
+    /// [`Locator::depth`] is the depth of the deepest node whose box holds
+    /// `q` and [`Locator::node`] gives the nodes on the way.
+    /// O(levels below the depth shared with the previous point).
+    pub fn locate(&mut self, q: [u32; 3]) {
+        debug_assert!(q.iter().all(|&c| c < ROOT_EDGE));
+        if self.len == 0 {
+            return;
+        }
+        // Depth down to which q's cells equal the last point's.
+        let diff = (q[0] ^ self.last[0]) | (q[1] ^ self.last[1]) | (q[2] ^ self.last[2]);
+        let common = if diff == 0 {
+            MAX_DEPTH as usize
+        } else {
+            (diff.leading_zeros() as usize).saturating_sub(32 - MAX_DEPTH as usize)
+        };
+        self.last = q;
+        let from = common.min(self.len - 1);
+        self.descend(from);
+    }
+
+    /// Descend from the node at depth `from` towards `self.last`.
+    fn descend(&mut self, from: usize) {
+        let q = self.last;
+        let mut d = from;
+        loop {
+            self.steps += 1;
+            let n = self.tree.node(self.nodes[d]);
+            let shift = MAX_DEPTH as usize - 1 - d;
+            let c = (((q[0] >> shift) & 1) << 2 | ((q[1] >> shift) & 1) << 1 | ((q[2] >> shift) & 1)) as u8;
+            match n.child(c) {
+                Child::Node(j) if d + 1 < BRANCH => {
+                    self.nodes[d + 1] = j;
+                    self.cells[d + 1] = self.cells[d].child(c);
+                    d += 1;
+                }
+                _ => break,
+            }
+        }
+        self.len = d + 1;
+    }
+
+    /// Depth of the deepest node holding the last point; `None` when the
+    /// root is not a node (an empty tree or a single leaf).
+    pub fn depth(&self) -> Option<usize> {
+        self.len.checked_sub(1)
+    }
+
+    /// The node at depth `d` (at most [`Locator::depth`]) of the branch to
+    /// the last point, and its box.
+    pub fn node(&self, d: usize) -> (u32, CellBox) {
+        assert!(d < self.len, "depth {d} is below the located branch");
+        (self.nodes[d], self.cells[d])
+    }
+
+    /// Locate the point `p` (integer units) and describe it for
+    /// `octree_trace::trace_resume`: the branch of nodes holding it and, at
+    /// each depth, the child holding it with more than `margin` to spare on
+    /// every side ([`NO_CHILD`] where it lies nearer a split plane). `None`
+    /// when `p` is not inside the root cube by more than `margin`, or the
+    /// root is not a node.
+    pub fn resume_at(&mut self, p: [f64; 3], margin: f64) -> Option<Resume<'_>> {
+        let edge = ROOT_EDGE as f64;
+        if self.len == 0 || !p.iter().all(|&x| x > margin && x < edge - margin) {
+            return None;
+        }
+        self.locate(p.map(|x| x as u32));
+        for k in 0..self.len {
+            let cell = self.cells[k];
+            let o = cell.origin();
+            let half = (cell.edge() / 2) as f64;
+            let mut c = 0u8;
+            let mut clear = true;
+            for a in 0..3 {
+                let mid = o[a] as f64 + half;
+                clear &= (p[a] - mid).abs() > margin;
+                c = c << 1 | (p[a] >= mid) as u8;
+            }
+            self.kids[k] = if clear { c } else { NO_CHILD };
+        }
+        Some(Resume {
+            nodes: &self.nodes[..self.len],
+            cells: &self.cells[..self.len],
+            kids: &self.kids[..self.len],
+        })
+    }
+
+    /// Node loads so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use octree_core::{BuildOptions, Form, Frame, Sphere, build};
+
+    /// Brute force: the deepest node whose box holds `q`.
+    fn brute(tree: &Tree, q: [u32; 3]) -> usize {
+        let Child::Node(mut i) = tree.root_child() else { return usize::MAX };
+        let mut cell = CellBox::ROOT;
+        let mut d = 0;
+        loop {
+            let e = cell.edge() / 2;
+            let o = cell.origin();
+            let c = (0..3).fold(0u8, |acc, a| acc << 1 | (q[a] >= o[a] + e) as u8);
+            match tree.node(i).child(c) {
+                Child::Node(j) => {
+                    i = j;
+                    cell = cell.child(c);
+                    d += 1;
+                }
+                _ => return d,
+            }
+        }
+    }
+
+    #[test]
+    fn cached_location_equals_brute_force() {
+        let s = Sphere {
+            centre: [8192.0; 3],
+            radius: 5000.0,
+            colour: [1; 3],
+        };
+        let opts = BuildOptions {
+            depth: 8,
+            form: Form::Shell,
+            frame: Some(Frame::UNIT),
+            ..Default::default()
+        };
+        let tree = build(&s, &opts, &|_| {}).expect("builds");
+        let mut loc = Locator::new(&tree);
+        let mut x = 12345u64;
+        let mut rnd = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let mut q = [3000u32, 8192, 8000];
+        for k in 0..20_000 {
+            // Mostly small steps (as pixels make), sometimes a jump.
+            if k % 97 == 0 {
+                q = [0, 1, 2].map(|_| (rnd() % ROOT_EDGE as u64) as u32);
+            } else {
+                let a = (rnd() % 3) as usize;
+                q[a] = (q[a] as i64 + (rnd() % 129) as i64 - 64).clamp(0, ROOT_EDGE as i64 - 1) as u32;
+            }
+            loc.locate(q);
+            let d = loc.depth().expect("the root is a node");
+            assert_eq!(d, brute(&tree, q), "at {q:?}");
+            let (_, cell) = loc.node(d);
+            let (o, e) = (cell.origin(), cell.edge());
+            assert!((0..3).all(|a| q[a] >= o[a] && q[a] < o[a] + e));
+        }
+        assert!(loc.steps() < 20_000 * 4, "the cache works: {} steps", loc.steps());
+    }
+}
