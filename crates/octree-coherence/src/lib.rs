@@ -18,6 +18,6 @@ pub mod locate;
 pub mod plan;
 
 pub use beam::{Cone, Limits, clearance};
-pub use locate::Locator;
 pub use fork::{Restart, Trajectory, fork_depth, trace_between};
+pub use locate::Locator;
 pub use plan::{Step, area_plan, linear_plan};

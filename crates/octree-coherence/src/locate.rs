@@ -9,7 +9,7 @@
 //! Not here: rays (the caller picks the point), certificates (`beam`).
 
 use octree_core::{CellBox, Child, MAX_DEPTH, ROOT_EDGE, Tree};
-use octree_trace::{NO_CHILD, Resume};
+use octree_trace::Resume;
 
 /// Entries of a branch: nodes live at depths `0..MAX_DEPTH`.
 const BRANCH: usize = MAX_DEPTH as usize;
@@ -20,8 +20,6 @@ pub struct Locator<'a> {
     tree: &'a Tree,
     nodes: [u32; BRANCH],
     cells: [CellBox; BRANCH],
-    /// For [`Locator::resume_at`]: the child holding the point at each depth.
-    kids: [u8; BRANCH],
     /// Valid entries of `nodes` / `cells` (0: the root is not a node).
     len: usize,
     /// The last point, integer units (each below `ROOT_EDGE`).
@@ -37,7 +35,6 @@ impl<'a> Locator<'a> {
             tree,
             nodes: [0; BRANCH],
             cells: [CellBox::ROOT; BRANCH],
-            kids: [NO_CHILD; BRANCH],
             len: 0,
             last: [0; 3],
             steps: 0,
@@ -106,34 +103,33 @@ impl<'a> Locator<'a> {
     }
 
     /// Locate the point `p` (integer units) and describe it for
-    /// `octree_trace::trace_resume`: the branch of nodes holding it and, at
-    /// each depth, the child holding it with more than `margin` to spare on
-    /// every side ([`NO_CHILD`] where it lies nearer a split plane). `None`
-    /// when `p` is not inside the root cube by more than `margin`, or the
-    /// root is not a node.
+    /// `octree_trace::trace_resume`: the branch of nodes holding it, and the
+    /// depth from which on `p` lies within `margin` of a split plane (so
+    /// that the child holding it is not certain). `None` when `p` is not
+    /// inside the root cube by more than `margin`, or the root is not a node.
     pub fn resume_at(&mut self, p: [f64; 3], margin: f64) -> Option<Resume<'_>> {
         let edge = ROOT_EDGE as f64;
         if self.len == 0 || !p.iter().all(|&x| x > margin && x < edge - margin) {
             return None;
         }
-        self.locate(p.map(|x| x as u32));
-        for k in 0..self.len {
-            let cell = self.cells[k];
-            let o = cell.origin();
-            let half = (cell.edge() / 2) as f64;
-            let mut c = 0u8;
-            let mut clear = true;
-            for a in 0..3 {
-                let mid = o[a] as f64 + half;
-                clear &= (p[a] - mid).abs() > margin;
-                c = c << 1 | (p[a] >= mid) as u8;
+        let q = p.map(|x| x as u32);
+        self.locate(q);
+        // The split planes of the boxes at depths 0..=k are the multiples of
+        // 2^(13 - k) inside the cube: a coordinate within the margin of the
+        // integer n is uncertain from depth 13 - trailing_zeros(n) on.
+        let mut robust = MAX_DEPTH as usize;
+        for &x in &p {
+            let n = x.round();
+            if (x - n).abs() <= margin {
+                let tz = (n as u32).trailing_zeros().min(MAX_DEPTH as u32 - 1) as usize;
+                robust = robust.min(MAX_DEPTH as usize - 1 - tz);
             }
-            self.kids[k] = if clear { c } else { NO_CHILD };
         }
         Some(Resume {
             nodes: &self.nodes[..self.len],
             cells: &self.cells[..self.len],
-            kids: &self.kids[..self.len],
+            point: q,
+            robust,
         })
     }
 
@@ -150,7 +146,9 @@ mod tests {
 
     /// Brute force: the deepest node whose box holds `q`.
     fn brute(tree: &Tree, q: [u32; 3]) -> usize {
-        let Child::Node(mut i) = tree.root_child() else { return usize::MAX };
+        let Child::Node(mut i) = tree.root_child() else {
+            return usize::MAX;
+        };
         let mut cell = CellBox::ROOT;
         let mut d = 0;
         loop {

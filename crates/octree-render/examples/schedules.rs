@@ -71,7 +71,7 @@ fn main() {
     let only = std::env::var("ONLY").ok();
     // With ONLY set, only that schedule is timed (for CPU-time measurements
     // of one schedule from outside).
-    let full_reps = if only.is_some() { 1 } else { reps };
+    let full_reps = 1;
     let full_secs = (0..full_reps)
         .map(|_| render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap().stats.seconds)
         .fold(f64::INFINITY, f64::min);
@@ -81,10 +81,16 @@ fn main() {
             continue;
         }
         let mut f = render(&tree, &cam, &sh, s.as_ref(), &ro).unwrap();
+        // Full tracing interleaved with the schedule, so that both see the
+        // same machine: the speed-up is the ratio of the two fastest runs.
+        let mut full_best = full_secs;
         for _ in 1..reps {
             let g = render(&tree, &cam, &sh, s.as_ref(), &ro).unwrap();
             f.stats.seconds = f.stats.seconds.min(g.stats.seconds);
+            let h = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();
+            full_best = full_best.min(h.stats.seconds);
         }
+        let full_secs = full_best;
         let c = compare(&full, &f).unwrap();
         let st = &f.stats;
         println!(

@@ -21,11 +21,12 @@
 //!
 //! Not here: the trajectory machinery itself (`octree-coherence`).
 
-use octree_coherence::{Cone, Limits, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between};
-use octree_core::ROOT_EDGE;
+use octree_coherence::{
+    Cone, Limits, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between,
+};
 use octree_trace::{Stats, trace, trace_resume};
 
-use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut, TraceOrigin};
+use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut};
 
 /// Which coherence schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -249,15 +250,14 @@ impl CoherentSchedule {
     }
 
     /// The exact schedule on one tile (`docs/COHERENCE.md`). Blocks of
-    /// `spacing x spacing` pixels; per block the clearance `D` of the cone
-    /// over its pixel rays against every occupied leaf
-    /// (`octree_coherence::clearance`): no ray of the block meets an occupied
-    /// leaf nearer than `D`. Per pixel the ray's point `P` at distance
-    /// `D - 2 MARGIN`, the deepest node whose box holds `P` with room to
-    /// spare, and a traversal of that node's subtree only (`trace_node`): the
-    /// ray before `P` is empty and after `P` it stays in the node's box until
-    /// it leaves it, so a hit there is the first hit. A miss there is traced
-    /// again from the root; a block whose cone meets nothing is a miss.
+    /// `spacing x spacing` pixels; per block the clearance `Z` of the cone
+    /// over its pixel rays (`octree_coherence::clearance`): no point of any
+    /// of its rays at axial depth below `Z` lies in an occupied leaf. Per
+    /// pixel the ray's point `P` just before depth `Z`, the branch of nodes
+    /// holding it (`Locator`, cached between pixels), and the traversal
+    /// resumed there (`octree_trace::trace_resume`), which finds the first
+    /// hit after `P`: the full trace's hit. A block whose cone meets no
+    /// occupied leaf is a miss without tracing.
     fn render_exact(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
         let tree = ctx.tree();
         let cam = ctx.camera();
@@ -267,13 +267,6 @@ impl CoherentSchedule {
         let dirf = |x: f64, y: f64| cam.direction(x, y).map(|c| c * scale);
         let mut loc = Locator::new(tree);
         let s = self.spacing;
-        let up: usize = std::env::var("OCTANT_EXACT_UP").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
-        // Voxel edge, integer units; the hit distance of the last traced pixel.
-        let voxel = (1u32 << (14 - tree.depth() as u32)) as f64;
-        let mut predicted = 0.0f64;
-        let pixel_angle = cam.pixel_angle();
-        let dot3 = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-        let max_depth: u8 = std::env::var("OCTANT_CONE_DEPTH").ok().and_then(|v| v.parse().ok()).unwrap_or(tree.depth());
         let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
         let margin = octree_coherence::beam::MARGIN;
         for by in (tile.y0..ye).step_by(s as usize) {
@@ -292,13 +285,11 @@ impl CoherentSchedule {
                         dirf(c(bx, -ex), c(y1, ey)),
                     ],
                 );
+                // The cone's search is work of the schedule: its nodes count.
                 let clear = cone.map(|k| {
                     let mut cs = Stats::default();
-                    let env = |n: &str, d: f64| std::env::var(n).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
-                    let slope = env("OCTANT_SLOPE", 0.0) * pixel_angle * s as f64;
-                    let capv = if predicted > 0.0 { predicted * scale * dot3(k.axis(), cam.direction(bx as f64 + 0.5, by as f64 + 0.5)) + env("OCTANT_CAP", 1e12) * voxel } else { f64::INFINITY };
-                    let z = clearance(tree, &k, Limits { max_depth, slope, cap: capv }, &mut cs);
-                    if std::env::var_os("NOCONE").is_none() { out.record_work(&cs); }
+                    let z = clearance(tree, &k, Limits::NONE, &mut cs);
+                    out.record_work(&cs);
                     (k, z)
                 });
                 for py in by..=y1 {
@@ -306,33 +297,29 @@ impl CoherentSchedule {
                         let ray = ctx.pixel_ray(px, py);
                         let mut stats = Stats::default();
                         let (Some(r), Some((cone, z))) = (ray.index, clear) else {
+                            // No cone (degenerate corners) or no integer ray.
                             let hit = ray.index.as_ref().and_then(|r| trace(tree, r, &mut stats));
                             out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
                             continue;
                         };
                         if z == f64::INFINITY {
-                            out.write(px, py, ctx.resolve(&PixelResult { ray, hit: None, stats }, Provenance::Culled));
+                            let miss = PixelResult { ray, hit: None, stats };
+                            out.write(px, py, ctx.resolve(&miss, Provenance::Culled));
                             continue;
                         }
-                        // Resume at P, the ray's point just before the
-                        // clearance: nothing occupied lies before it.
+                        // P: the ray's point just before depth Z (the margins
+                        // cover the fixed-point ray's offset from this one).
                         let w = ray.world.dir();
                         let t = (cone.distance_at_depth(w, z) - margin).max(0.0);
                         let p = [0, 1, 2].map(|a| eye[a] + t * w[a]);
-                        if let Some(at) = loc.resume_at(p, margin) {
-                            out.record_fork_depth(at.nodes.len() - 1);
-                            let hit = trace_resume(tree, &r, &at, &mut stats);
-                            if let Some(h) = hit {
-                                predicted = h.t;
+                        let (hit, how) = match loc.resume_at(p, margin) {
+                            Some(at) => {
+                                out.record_fork_depth(at.nodes.len() - 1);
+                                (trace_resume(tree, &r, &at, &mut stats), Provenance::Restarted)
                             }
-                            out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Restarted);
-                            continue;
-                        }
-                        let how = Provenance::Traced;
-                        let hit = trace(tree, &r, &mut stats);
-                        if let Some(h) = hit {
-                            predicted = h.t;
-                        }
+                            // P outside the cube (or a tree of one leaf).
+                            None => (trace(tree, &r, &mut stats), Provenance::Traced),
+                        };
                         out.put(ctx, px, py, &PixelResult { ray, hit, stats }, how);
                     }
                 }

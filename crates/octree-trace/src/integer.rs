@@ -177,22 +177,21 @@ pub fn trace_from(
     )
 }
 
-/// No child: a [`Resume`] level whose point lies too near a split plane to
-/// name the child that holds it.
-pub const NO_CHILD: u8 = 8;
-
 /// Where a ray resumes: the branch of nodes whose boxes hold a point `P` of
-/// the ray, root first, and at each depth the child that holds `P`.
+/// the ray, root first, and which of their children hold `P`.
 #[derive(Clone, Copy, Debug)]
 pub struct Resume<'a> {
     /// The node at each depth `0..=deepest` (`nodes[0]` the root node).
     pub nodes: &'a [u32],
     /// Their boxes.
     pub cells: &'a [CellBox],
-    /// At each depth the child of `nodes[k]` that holds `P` with room to
-    /// spare, so that the ray crosses it at `P` ([`NO_CHILD`] when `P` lies
-    /// too near a split plane to say).
-    pub kids: &'a [u8],
+    /// `P` rounded down to integer units: at depth `k` the child holding
+    /// `P` is given by bit `13 - k` of each coordinate.
+    pub point: [u32; 3],
+    /// At depths below this `P` lies farther than the fixed-point rounding
+    /// of the ray from every split plane, so the ray crosses the child named
+    /// by `point` at `P`; at this depth and deeper nothing is assumed.
+    pub robust: usize,
 }
 
 /// The first hit of `ray` at or after a point `P` of it, for a caller who
@@ -205,12 +204,12 @@ pub struct Resume<'a> {
 /// up to the root. Given the premise, the hit is [`trace`]'s hit.
 ///
 /// # Panics
-/// If the three slices of `at` differ in length or are empty.
+/// If `at.nodes` is empty or `at.cells` differs from it in length.
 pub fn trace_resume(tree: &Tree, ray: &IndexRay, at: &Resume<'_>, stats: &mut Stats) -> Option<Hit> {
     let levels = at.nodes.len();
     assert!(
-        levels > 0 && at.cells.len() == levels && at.kids.len() == levels,
-        "a resume branch has one node, box and child per depth"
+        levels > 0 && at.cells.len() == levels,
+        "a resume branch has one node and box per depth"
     );
     if ray.misses() {
         return None;
@@ -227,14 +226,40 @@ pub fn trace_resume(tree: &Tree, ray: &IndexRay, at: &Resume<'_>, stats: &mut St
         kind: NodeKind::BoundaryVoxel,
     };
     let mut found = None;
+    // The ray in the box one level deeper, to derive the parent's exactly
+    // (without a clip there is no start to carry).
+    let mut below: Option<(Seg, u8)> = None;
+    let unclipped = ray.start().is_none();
     'levels: for k in (0..levels).rev() {
-        let Some(seg) = setup.seg_for(ray, at.cells[k]) else {
-            continue;
+        let seg = match below {
+            Some((child, c)) if unclipped => ClipSeg {
+                seg: parent_seg(&child, setup.halves[c as usize]),
+                wo: NO_CLIP,
+            },
+            _ => match setup.seg_for(ray, at.cells[k]) {
+                Some(seg) => seg,
+                None => {
+                    below = None;
+                    continue;
+                }
+            },
         };
+        let q = at.point;
+        let shift = MAX_DEPTH as usize - 1 - k;
+        let skip = if k < at.robust {
+            (((q[0] >> shift) & 1) << 2 | ((q[1] >> shift) & 1) << 1 | ((q[2] >> shift) & 1)) as u8
+        } else {
+            8
+        };
+        if k > 0 {
+            // The parent's child holding this box.
+            let ps = MAX_DEPTH as usize - k;
+            let pc = (((q[0] >> ps) & 1) << 2 | ((q[1] >> ps) & 1) << 1 | ((q[2] >> ps) & 1)) as u8;
+            below = Some((seg.seg, pc));
+        }
         let state = setup.state(&seg);
         w.visited += 1;
         let n = w.nodes[at.nodes[k] as usize];
-        let skip = at.kids[k];
         // Skip the crossed children up to and including the one holding P:
         // the earlier ones lie before P, and that one was walked one level
         // deeper (or is P's own empty cell at the deepest level; a leaf
@@ -577,45 +602,46 @@ impl Setup {
             lo / edge
         };
         let (ku, kv, kw) = (k(0), k(1), k(2));
-        let scale = 1i128 << d;
+        // i64 suffices: `IndexRay` keeps the root points within
+        // [-2^28, 2^29] ticks and its start within 6 * 2^28, cells' corners
+        // are below 2^28 ticks and `2^d`, `kw` below 2^14, so every product
+        // and sum below stays under 2^46.
+        let scale = 1i64 << d;
         let (ra, rb) = (root.seg.a, root.seg.b);
-        let local = |a: i64, b: i64, kx: i64| -> i128 {
+        let local = |a: i64, b: i64, kx: i64| -> i64 {
             // Root-frame line at the cell's lower main plane, shifted to the
             // cell and scaled by 2^d: (a - kx*E/2^d) * 2^d + (b - a) * kw.
-            (a as i128 - kx as i128 * (E as i128 >> d)) * scale + (b as i128 - a as i128) * kw as i128
+            (a - kx * (E >> d)) * scale + (b - a) * kw
         };
         let au = local(ra[0], rb[0], ku);
         let av = local(ra[1], rb[1], kv);
-        let du = rb[0] as i128 - ra[0] as i128;
-        let dv = rb[1] as i128 - ra[1] as i128;
+        let du = rb[0] - ra[0];
+        let dv = rb[1] - ra[1];
         let bu = au + du;
         let bv = av + dv;
         // A crossed cell [0, E] sees its points within [-sE, (s + 1)E] for a
         // slope s <= 3 (what `IndexRay` admits); anything farther cannot
         // cross. The bound is also what keeps `state_fast`'s products in
         // `i64`.
-        if [au, av, bu, bv]
-            .iter()
-            .any(|&x| x < -3 * E as i128 || x > 4 * E as i128)
-        {
+        if [au, av, bu, bv].iter().any(|x| !(-3 * E..=4 * E).contains(x)) {
             return None;
         }
         let wo = if root.wo == NO_CLIP {
             NO_CLIP
         } else {
-            let w = (root.wo as i128 - kw as i128 * (E as i128 >> d)) * scale;
+            let w = (root.wo - kw * (E >> d)) * scale;
             if w <= 0 {
                 NO_CLIP
-            } else if w > 2 * E as i128 {
+            } else if w > 2 * E {
                 return None;
             } else {
-                w as i64
+                w
             }
         };
         Some(ClipSeg {
             seg: Seg {
-                a: [au as i64, av as i64],
-                b: [bu as i64, bv as i64],
+                a: [au, av],
+                b: [bu, bv],
             },
             wo,
         })
@@ -750,6 +776,31 @@ impl Setup {
         ClipSeg {
             seg: self.child_seg(&s.seg, c),
             wo,
+        }
+    }
+}
+
+/// The inverse of [`child_seg`]: the ray in a box from the ray in its child
+/// with local halves `h`. Exact: `child_seg` only doubles and shifts.
+#[inline(always)]
+fn parent_seg(c: &Seg, h: u8) -> Seg {
+    let hu = (h & 1) as i64 * E;
+    let hv = ((h >> 1) & 1) as i64 * E;
+    let (a0, b0) = (c.a[0] + hu, c.b[0] + hu);
+    let (a1, b1) = (c.a[1] + hv, c.b[1] + hv);
+    if h & 4 != 0 {
+        // Upper child: a' = A + B, b' = 2B.
+        let (bu, bv) = (b0 / 2, b1 / 2);
+        Seg {
+            a: [a0 - bu, a1 - bv],
+            b: [bu, bv],
+        }
+    } else {
+        // Lower child: a' = 2A, b' = A + B.
+        let (au, av) = (a0 / 2, a1 / 2);
+        Seg {
+            a: [au, av],
+            b: [b0 - au, b1 - av],
         }
     }
 }

@@ -21,5 +21,5 @@ pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
 pub use integer::{BoxRay, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
-pub use integer::{NO_CHILD, Resume, trace_resume};
+pub use integer::{Resume, trace_resume};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

@@ -91,7 +91,11 @@ impl WorldRay {
     pub fn to_index(&self, frame: &Frame) -> Result<IndexRay, RayError> {
         let o = frame.to_integer(self.origin);
         let d = self.dir.map(|c| c * frame.scale());
-        IndexRay::from_float(o, d)
+        // Scaling a valid ray can only overflow or underflow.
+        if o.iter().chain(d.iter()).any(|c| !c.is_finite()) || d.iter().all(|&c| c == 0.0) {
+            return IndexRay::from_float(o, d);
+        }
+        Ok(IndexRay::from_valid(o.map(|c| c + 0.0), d.map(|c| c + 0.0)))
     }
 }
 
@@ -145,18 +149,37 @@ impl IndexRay {
     /// Non-finite or zero inputs.
     pub fn from_float(origin: [f64; 3], dir: [f64; 3]) -> Result<IndexRay, RayError> {
         let w = WorldRay::new(origin, dir)?;
-        let (o, d) = (w.origin, w.dir);
+        Ok(IndexRay::from_valid(w.origin, w.dir))
+    }
+
+    /// [`IndexRay::from_float`] for inputs already checked by
+    /// [`WorldRay::new`] (finite, nonzero direction, no `-0.0`).
+    fn from_valid(o: [f64; 3], d: [f64; 3]) -> IndexRay {
         let m = main_axis(d);
         let [u, v] = other_axes(m);
         let n = ROOT_EDGE as f64;
         // Points on the two main planes; f64 holds them to far below a tick.
-        let at = |plane: f64, axis: usize| o[axis] + d[axis] * ((plane - o[m]) / d[m]);
-        let q = |x: f64| (x * ONE as f64).round();
+        let inv = 1.0 / d[m];
+        let (s0, s1) = ((0.0 - o[m]) * inv, (n - o[m]) * inv);
+        let q = |x: f64| round(x * ONE as f64);
         let lim = 3.0 * n * ONE as f64;
-        let raw = [q(at(0.0, u)), q(at(0.0, v)), q(at(n, u)), q(at(n, v))];
+        let raw = [
+            q(o[u] + d[u] * s0),
+            q(o[v] + d[v] * s0),
+            q(o[u] + d[u] * s1),
+            q(o[v] + d[v] * s1),
+        ];
         let misses = raw.iter().any(|c| c.is_nan() || c.abs() > lim);
         let pts = raw.map(|c| if c.is_finite() { c.clamp(-lim, lim) as i64 } else { 0 });
-        let start = q(o[m]).clamp(-2.0 * lim, 2.0 * lim) as i64;
+        // The start matters only when the line meets the cube behind the
+        // origin; when even a slightly widened cube lies wholly ahead (or
+        // off the line), the whole line traces the same cells and the
+        // traversal skips the clipped boxes' slower test.
+        let start = if behind_meets_cube(o, d, START_SLACK) {
+            Some(round(o[m] * ONE as f64).clamp(-2.0 * lim, 2.0 * lim) as i64)
+        } else {
+            None
+        };
         let mut octant = 0u8;
         for (axis, &c) in d.iter().enumerate() {
             if c < 0.0 {
@@ -168,13 +191,13 @@ impl IndexRay {
             octant,
             lower: [pts[0], pts[1]],
             upper: [pts[2], pts[3]],
-            start: Some(start),
+            start,
             misses,
             origin: o,
             dir: d,
         };
         r.misses |= !r.in_range();
-        Ok(r)
+        r
     }
 
     /// A ray given exactly by its points on the main planes (ticks), for
@@ -276,6 +299,49 @@ impl IndexRay {
     }
 }
 
+/// Slack, integer units, by which the cube is widened when deciding that a
+/// ray's start can be dropped: far more than the fixed-point line's offset
+/// from the float line (half a tick, 2^-15 units).
+const START_SLACK: f64 = 1e-3;
+
+/// Whether the line `o + t d` meets the cube `[-slack, 2^14 + slack]^3` at
+/// some `t <= 0` (behind or at its origin).
+fn behind_meets_cube(o: [f64; 3], d: [f64; 3], slack: f64) -> bool {
+    let (lo, hi) = (-slack, ROOT_EDGE as f64 + slack);
+    let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+    for a in 0..3 {
+        if d[a] == 0.0 {
+            if o[a] < lo || o[a] > hi {
+                return false;
+            }
+            continue;
+        }
+        let (x, y) = ((lo - o[a]) / d[a], (hi - o[a]) / d[a]);
+        t0 = t0.max(x.min(y));
+        t1 = t1.min(x.max(y));
+    }
+    t0 <= t1 && t0 <= 0.0
+}
+
+/// `x.round()` (half away from zero) without the library call baseline
+/// x86-64 makes for it: truncation, then the exact fraction decides.
+/// Bit-identical to `f64::round` for every `|x| < 2^62` and for NaN.
+#[inline(always)]
+fn round(x: f64) -> f64 {
+    if x.is_nan() || x.abs() >= 4.0e18 {
+        return x.round();
+    }
+    let t = x as i64 as f64;
+    let f = x - t;
+    if f >= 0.5 {
+        t + 1.0
+    } else if f <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
 /// The two axes other than `main`, in increasing order.
 #[inline]
 pub const fn other_axes(main: usize) -> [usize; 2] {
@@ -283,5 +349,58 @@ pub const fn other_axes(main: usize) -> [usize; 2] {
         0 => [1, 2],
         1 => [0, 2],
         _ => [0, 1],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_round_equals_round() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut vals = vec![
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4.5e15 + 0.5,
+        ];
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let scale = [1.0, 1e3, 1e6, 1e9, 1e12, 1e16, 1e19][(x % 7) as usize];
+            vals.push(((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * scale);
+        }
+        for &v in &vals {
+            assert_eq!(round(v), v.round(), "round({v})");
+        }
+        assert!(round(f64::NAN).is_nan());
+        assert_eq!(round(f64::INFINITY), f64::INFINITY);
+    }
+
+    #[test]
+    fn start_is_dropped_only_when_the_cube_lies_ahead() {
+        let n = ROOT_EDGE as f64;
+        // Outside, looking in: no start needed.
+        let r = IndexRay::from_float([-100.0, 8000.0, 8000.0], [1.0, 0.0, 0.0]).unwrap();
+        assert_eq!(r.start(), None);
+        // Inside: the start clips.
+        let r = IndexRay::from_float([8000.0; 3], [1.0, 0.2, 0.1]).unwrap();
+        assert!(r.start().is_some());
+        // Outside, looking away, the line through the cube behind: clips.
+        let r = IndexRay::from_float([n + 100.0, 8000.0, 8000.0], [1.0, 0.0, 0.0]).unwrap();
+        assert!(r.start().is_some());
+        // Beside the cube within its main slab, grazing a face from behind
+        // within the slack: clips.
+        let r = IndexRay::from_float([8000.0, n + 0.0005, 8000.0], [1.0, 0.0, 0.0]).unwrap();
+        assert!(r.start().is_some());
+        // Farther off: the line misses, nothing to clip.
+        let r = IndexRay::from_float([8000.0, n + 1.0, 8000.0], [1.0, 0.0, 0.0]).unwrap();
+        assert_eq!(r.start(), None);
     }
 }
