@@ -187,7 +187,12 @@ fn coherence_schedules_render_and_verify() {
         );
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(v["frame"]["schedule"], s, "{out}");
-        assert!(v["frame"]["fork_restarts"].as_u64().unwrap() > 0, "{s}: {out}");
+        // The exact schedule resumes a ray only where the point before its
+        // block's clearance lies inside the cube; on this shallow tree the
+        // box's voxels reach the cube's faces, so its work shows as blocks
+        // proven empty (`culled`) instead.
+        let coherent = v["frame"]["fork_restarts"].as_u64().unwrap() + v["frame"]["culled"].as_u64().unwrap();
+        assert!(coherent > 0, "{s}: {out}");
         assert!(v["verify"]["differing_pct"].as_f64().unwrap() < 5.0, "{s}: {out}");
         if s == "exact" {
             assert_eq!(v["verify"]["leaf_mismatches"], 0, "{out}");

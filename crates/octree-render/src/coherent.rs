@@ -292,6 +292,16 @@ impl CoherentSchedule {
                     out.record_work(&cs);
                     (k, z)
                 });
+                if clear.is_some_and(|(_, z)| z == f64::INFINITY) {
+                    // The cone meets no occupied leaf: every pixel misses,
+                    // and no ray needs to be made.
+                    for py in by..=y1 {
+                        for px in bx..=x1 {
+                            out.write(px, py, ctx.background(Provenance::Culled));
+                        }
+                    }
+                    continue;
+                }
                 for py in by..=y1 {
                     for px in bx..=x1 {
                         let ray = ctx.pixel_ray(px, py);
@@ -302,11 +312,6 @@ impl CoherentSchedule {
                             out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
                             continue;
                         };
-                        if z == f64::INFINITY {
-                            let miss = PixelResult { ray, hit: None, stats };
-                            out.write(px, py, ctx.resolve(&miss, Provenance::Culled));
-                            continue;
-                        }
                         // P: the ray's point just before depth Z (the margins
                         // cover the fixed-point ray's offset from this one).
                         let w = ray.world.dir();

@@ -384,12 +384,18 @@ impl<'a> FrameContext<'a> {
                 depth: h.t as f32,
                 how,
             },
-            _ => Pixel {
-                colour: self.shading.background,
-                leaf: MISS,
-                depth: f32::INFINITY,
-                how,
-            },
+            _ => self.background(how),
+        }
+    }
+
+    /// The pixel of a miss, without a ray.
+    #[inline]
+    pub fn background(&self, how: Provenance) -> Pixel {
+        Pixel {
+            colour: self.shading.background,
+            leaf: MISS,
+            depth: f32::INFINITY,
+            how,
         }
     }
 

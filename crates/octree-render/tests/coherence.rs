@@ -10,6 +10,7 @@ use octree_core::{
 use octree_render::{
     Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render,
 };
+use proptest::prelude::*;
 
 fn channels() -> ChannelSpec {
     ChannelSpec {
@@ -159,5 +160,63 @@ fn coherent_frames_do_not_depend_on_threads_or_odd_sizes() {
             one.how.iter().all(|h| *h != octree_render::Provenance::NotWritten),
             "{kind:?} wrote every pixel"
         );
+    }
+}
+
+/// A random scene of a few spheres (and sometimes a floor slab), built at a
+/// shallow depth so that many cases run quickly.
+fn random_scene(seed: u64, depth: u8) -> Tree {
+    let mut x = seed | 1;
+    let mut next = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut members: Vec<Box<dyn octree_core::Solid + Send>> = Vec::new();
+    let n = 1 + (next() * 5.0) as usize;
+    for i in 0..n {
+        members.push(Box::new(Sphere {
+            centre: [next() * 4.0 - 2.0, next() * 4.0 - 2.0, next() * 4.0 - 2.0],
+            radius: 0.05 + next() * 1.2,
+            colour: [40 * i as u8, 200, 100],
+        }));
+    }
+    if next() < 0.5 {
+        members.push(Box::new(BoxSolid {
+            aabb: Aabb::new([-3.0, -2.6, -3.0], [3.0, -2.4, 3.0]),
+            colour: [180, 180, 170],
+        }));
+    }
+    build(&Union::new(members).expect("members"), &opts(depth), &|_| {}).expect("builds")
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// The exact schedule equals full tracing, leaf for leaf and bit for
+    /// bit, on random scenes and cameras: far, near, inside the cube,
+    /// looking anywhere, at every spacing.
+    #[test]
+    fn exact_schedule_property(
+        seed in any::<u64>(),
+        depth in 4u8..8,
+        eye in prop::array::uniform3(-6.0f64..6.0),
+        target in prop::array::uniform3(-2.0f64..2.0),
+        fov in 10.0f64..90.0,
+        spacing in 2u32..9,
+        w in 17u32..48,
+        h in 9u32..40,
+    ) {
+        let tree = random_scene(seed, depth);
+        let Ok(cam) = Camera::new(eye, target, [0.0, 1.0, 0.0], fov, w, h) else {
+            // Degenerate (eye on the target or looking along up): skip.
+            return Ok(());
+        };
+        let full = frame(&tree, &cam, &FullSchedule, 1);
+        let exact = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Exact, spacing, 0), 1);
+        prop_assert_eq!(leaf_mismatches(&full, &exact), 0, "leaves differ");
+        prop_assert_eq!(&full.rgb, &exact.rgb, "image differs");
+        prop_assert_eq!(&full.depth, &exact.depth, "depths differ");
     }
 }

@@ -1119,6 +1119,28 @@ fn meet(ivs: &[(B, B)]) -> bool {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn parent_seg_inverts_child_seg() {
+        let mut x = 0x1234_5678_9abc_def1u64;
+        let mut next = |span: i64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % (2 * span as u64 + 1)) as i64 - span
+        };
+        for _ in 0..100_000 {
+            let s = Seg {
+                a: [next(3 * E), next(3 * E)],
+                b: [next(3 * E), next(3 * E)],
+            };
+            for h in 0..8u8 {
+                let p = parent_seg(&child_seg(&s, h), h);
+                assert_eq!((p.a, p.b), (s.a, s.b), "h = {h}");
+            }
+        }
+    }
+
     use super::*;
 
     fn rng(s: &mut u64) -> u64 {

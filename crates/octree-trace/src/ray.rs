@@ -159,24 +159,28 @@ impl IndexRay {
         let [u, v] = other_axes(m);
         let n = ROOT_EDGE as f64;
         // Points on the two main planes; f64 holds them to far below a tick.
-        let inv = 1.0 / d[m];
-        let (s0, s1) = ((0.0 - o[m]) * inv, (n - o[m]) * inv);
-        let q = |x: f64| round(x * ONE as f64);
+        let (s0, s1) = ((0.0 - o[m]) / d[m], (n - o[m]) / d[m]);
         let lim = 3.0 * n * ONE as f64;
-        let raw = [
-            q(o[u] + d[u] * s0),
-            q(o[v] + d[v] * s0),
-            q(o[u] + d[u] * s1),
-            q(o[v] + d[v] * s1),
+        // A point rounds to a tick; it misses when NaN or beyond the limit
+        // after rounding, i.e. at `lim + 0.5` or more.
+        let fix = |x: f64| {
+            let x = x * ONE as f64;
+            let miss = x.is_nan() || x.abs() >= lim + 0.5;
+            (round_i64(x.clamp(-lim, lim)), miss)
+        };
+        let pts = [
+            fix(o[u] + d[u] * s0),
+            fix(o[v] + d[v] * s0),
+            fix(o[u] + d[u] * s1),
+            fix(o[v] + d[v] * s1),
         ];
-        let misses = raw.iter().any(|c| c.is_nan() || c.abs() > lim);
-        let pts = raw.map(|c| if c.is_finite() { c.clamp(-lim, lim) as i64 } else { 0 });
+        let misses = pts.iter().any(|p| p.1);
         // The start matters only when the line meets the cube behind the
         // origin; when even a slightly widened cube lies wholly ahead (or
         // off the line), the whole line traces the same cells and the
         // traversal skips the clipped boxes' slower test.
         let start = if behind_meets_cube(o, d, START_SLACK) {
-            Some(round(o[m] * ONE as f64).clamp(-2.0 * lim, 2.0 * lim) as i64)
+            Some(round_i64((o[m] * ONE as f64).clamp(-2.0 * lim, 2.0 * lim)))
         } else {
             None
         };
@@ -189,8 +193,8 @@ impl IndexRay {
         let mut r = IndexRay {
             main: m as u8,
             octant,
-            lower: [pts[0], pts[1]],
-            upper: [pts[2], pts[3]],
+            lower: [pts[0].0, pts[1].0],
+            upper: [pts[2].0, pts[3].0],
             start,
             misses,
             origin: o,
@@ -308,6 +312,12 @@ const START_SLACK: f64 = 1e-3;
 /// some `t <= 0` (behind or at its origin).
 fn behind_meets_cube(o: [f64; 3], d: [f64; 3], slack: f64) -> bool {
     let (lo, hi) = (-slack, ROOT_EDGE as f64 + slack);
+    // Without a division: going backwards never brings a coordinate that
+    // lies outside its slab back into it when the direction points towards
+    // the slab (the common case of a camera outside the cube).
+    if (0..3).any(|a| (o[a] < lo && d[a] >= 0.0) || (o[a] > hi && d[a] <= 0.0)) {
+        return false;
+    }
     let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
     for a in 0..3 {
         if d[a] == 0.0 {
@@ -323,23 +333,15 @@ fn behind_meets_cube(o: [f64; 3], d: [f64; 3], slack: f64) -> bool {
     t0 <= t1 && t0 <= 0.0
 }
 
-/// `x.round()` (half away from zero) without the library call baseline
-/// x86-64 makes for it: truncation, then the exact fraction decides.
-/// Bit-identical to `f64::round` for every `|x| < 2^62` and for NaN.
+/// `x.round() as i64` (half away from zero) without the library call that
+/// baseline x86-64 makes for `round`, and without branches: truncation,
+/// then the exact fraction decides. Equal to `x.round() as i64` for every
+/// `|x| < 2^62` (and 0 for NaN, as the cast gives).
 #[inline(always)]
-fn round(x: f64) -> f64 {
-    if x.is_nan() || x.abs() >= 4.0e18 {
-        return x.round();
-    }
-    let t = x as i64 as f64;
-    let f = x - t;
-    if f >= 0.5 {
-        t + 1.0
-    } else if f <= -0.5 {
-        t - 1.0
-    } else {
-        t
-    }
+fn round_i64(x: f64) -> i64 {
+    let t = x as i64;
+    let f = x - t as f64;
+    t + (f >= 0.5) as i64 - (f <= -0.5) as i64
 }
 
 /// The two axes other than `main`, in increasing order.
@@ -376,11 +378,10 @@ mod tests {
             let scale = [1.0, 1e3, 1e6, 1e9, 1e12, 1e16, 1e19][(x % 7) as usize];
             vals.push(((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * scale);
         }
-        for &v in &vals {
-            assert_eq!(round(v), v.round(), "round({v})");
+        for &v in vals.iter().filter(|v| v.abs() < 4e18) {
+            assert_eq!(round_i64(v), v.round() as i64, "round({v})");
         }
-        assert!(round(f64::NAN).is_nan());
-        assert_eq!(round(f64::INFINITY), f64::INFINITY);
+        assert_eq!(round_i64(f64::NAN), 0);
     }
 
     #[test]

@@ -1,0 +1,84 @@
+//! `trace_resume` from a located point equals `trace` from the root, on
+//! random trees with the hard rays, random rays and rays aimed at leaves,
+//! for points anywhere on the ray before its first hit (the premise the exact
+//! schedule's certificate gives), including points on split planes.
+
+use octree_coherence::Locator;
+use octree_core::{Form, Tree};
+use octree_trace::testing::{SplitMix64, aimed_ray, hard_rays, random_ray, random_tree};
+use octree_trace::{IndexRay, Stats, trace, trace_resume};
+
+const MARGIN: f64 = 1e-3;
+
+/// Resume `ray` at several points before its first hit (anywhere along it for
+/// a miss); returns how many resumes were checked.
+fn check(tree: &Tree, ray: &IndexRay, rng: &mut SplitMix64) -> usize {
+    let mut st = Stats::default();
+    let full = trace(tree, ray, &mut st);
+    let (o, d) = (ray.origin(), ray.dir());
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    // Parameters to try: before the hit's entry (less a tick's worth), or
+    // along the whole cube for a miss.
+    let t_end = match full {
+        Some(h) => h.t - 1e-3 / len,
+        None => 3.0 * 16384.0 / len,
+    };
+    if t_end <= 0.0 {
+        return 0;
+    }
+    let mut loc = Locator::new(tree);
+    let mut checked = 0;
+    for k in 0..6 {
+        let f = match k {
+            0 => 0.0,
+            1 => 0.999,
+            _ => rng.range(0, 1_000_000) as f64 / 1e6,
+        };
+        let mut t = f * t_end;
+        let a = rng.range(0, 2) as usize;
+        if k == 5 && d[a] != 0.0 {
+            // Move along the ray to where one coordinate lies on a split
+            // plane: no child can be assumed there.
+            let plane = ((o[a] + t * d[a]) / 256.0).round() * 256.0;
+            let ts = (plane - o[a]) / d[a];
+            if ts < 0.0 || ts >= t_end {
+                continue;
+            }
+            t = ts;
+        }
+        let mut p = [0, 1, 2].map(|a| o[a] + t * d[a]);
+        if k == 5 {
+            p[a] = ((p[a] / 256.0).round()) * 256.0;
+        }
+        let Some(at) = loc.resume_at(p, MARGIN) else { continue };
+        let got = trace_resume(tree, ray, &at, &mut st);
+        match (full, got) {
+            (None, None) => {}
+            (Some(a), Some(b)) => {
+                assert_eq!((a.leaf, a.cell), (b.leaf, b.cell), "resumed at {p:?} (t = {t})");
+                assert!((a.t - b.t).abs() <= 1e-9 * a.t.abs().max(1.0), "t {} vs {}", a.t, b.t);
+            }
+            _ => panic!("resumed at {p:?} (t = {t}): {full:?} vs {got:?}"),
+        }
+        checked += 1;
+    }
+    checked
+}
+
+#[test]
+fn resume_equals_trace() {
+    let mut rng = SplitMix64::new(20261213);
+    let mut checked = 0;
+    for seed in 0..40u64 {
+        let depth = 3 + (seed % 8) as u8;
+        let form = if seed % 2 == 0 { Form::Shell } else { Form::Volume };
+        let tree = random_tree(seed, depth, 0.35, form);
+        let mut rays = if seed % 8 == 0 { hard_rays(depth) } else { Vec::new() };
+        rays.extend((0..300).map(|k| random_ray(seed * 1000 + k, depth)));
+        rays.extend((0..300).map(|k| aimed_ray(seed * 1000 + k, &tree)));
+        for r in &rays {
+            checked += check(&tree, r, &mut rng);
+        }
+    }
+    assert!(checked > 50_000, "only {checked} resumes checked");
+}
