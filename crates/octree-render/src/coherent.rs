@@ -120,10 +120,17 @@ impl Schedule for CoherentSchedule {
         if self.kind == Coherence::Exact {
             return self.render_exact(ctx, tile, out);
         }
+        // The trajectory store is reused between the tiles of a thread: it is
+        // large (a trajectory holds a whole branch), and every entry is
+        // written before it is read (`done`), so it needs no clearing.
+        let mut traj = SCRATCH.with(|c| c.take());
         let n = tile.n_pixels();
+        if traj.len() < n {
+            traj.resize(n, Trajectory::default());
+        }
         let mut st = TileState {
             tile,
-            traj: vec![Trajectory::default(); n],
+            traj,
             done: vec![false; n],
         };
         let (w, h, s) = (tile.width as usize, tile.height as usize, self.spacing as usize);
@@ -154,7 +161,13 @@ impl Schedule for CoherentSchedule {
             }
             self.between(ctx, &mut st, out, px, py, a, b);
         }
+        SCRATCH.with(|c| c.replace(st.traj));
     }
+}
+
+thread_local! {
+    /// Per-thread trajectory store of the paper's schedules.
+    static SCRATCH: std::cell::RefCell<Vec<Trajectory>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl CoherentSchedule {
