@@ -28,6 +28,8 @@ pub struct Loaded {
     pub shading: Shading,
     /// Seconds spent building (0 for an .oct).
     pub build_seconds: f64,
+    /// Bytes of the `.oct` file read, when it was loaded to a depth.
+    pub bytes_read: Option<u64>,
 }
 
 /// Build a scene's tree with a progress bar.
@@ -59,8 +61,18 @@ fn default_scene() -> Result<Scene, CliError> {
     Ok(Scene::parse(DEFAULT_SCENE, "(built-in default.ron)")?)
 }
 
-/// Load `path` (or the default scene) for rendering at an optional size.
-pub fn load(path: Option<&Path>, width: Option<u32>, height: Option<u32>, threads: usize) -> Result<Loaded, CliError> {
+/// Load `path` (or the default scene) for rendering at an optional size,
+/// truncated to `max_depth` when given: a built `.oct` file is
+/// read only to that depth (`Tree::load_to_depth`: a progressive file's
+/// prefix), a scene is built and then truncated.
+pub fn load_to_depth(
+    path: Option<&Path>,
+    width: Option<u32>,
+    height: Option<u32>,
+    threads: usize,
+    max_depth: Option<u8>,
+) -> Result<Loaded, CliError> {
+    let mut bytes_read = None;
     let (name, tree, camera, shading, build_seconds) = match path {
         None => {
             let scene = default_scene()?;
@@ -68,7 +80,14 @@ pub fn load(path: Option<&Path>, width: Option<u32>, height: Option<u32>, thread
             (scene.file().to_string(), tree, scene.camera(), scene.shading(), s)
         }
         Some(p) if is_oct(p) => {
-            let tree = Tree::load(p)?;
+            let tree = match max_depth {
+                None => Tree::load(p)?,
+                Some(d) => {
+                    let (t, read) = Tree::load_to_depth(p, d)?;
+                    bytes_read = Some(read);
+                    t
+                }
+            };
             let camera = octree_scene::camera_for_tree(&tree, 800, 600)?;
             let ch = tree.channels();
             let shading = Shading {
@@ -104,6 +123,7 @@ pub fn load(path: Option<&Path>, width: Option<u32>, height: Option<u32>, thread
         camera,
         shading,
         build_seconds,
+        bytes_read,
     })
 }
 

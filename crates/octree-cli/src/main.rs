@@ -161,8 +161,9 @@ struct RenderArgs {
     /// aggregates (built on load when missing); 0 = exact. Replaces --schedule.
     #[arg(long, value_name = "PIXELS", default_value_t = 0.0)]
     lod: f64,
-    /// Render the tree truncated to depth D (nodes at D become leaves carrying their aggregates).
-    #[arg(long, value_name = "D")]
+    /// Render the tree truncated to depth D (nodes at D become leaves carrying their aggregates). From a
+    /// progressive .oct file (`octree build --progressive`) only the levels up to D are read.
+    #[arg(long, value_name = "D", value_parser = clap::value_parser!(u8).range(0..=14))]
     max_depth: Option<u8>,
 }
 
@@ -212,6 +213,11 @@ struct BuildArgs {
     /// Worker threads; 0 = one per core. The tree does not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Write a progressive file: the tree truncated to every depth from 0 up, coarsest first, each level
+    /// a complete tree with node aggregates, so that `octree render --max-depth D` reads only the file's
+    /// prefix up to level D (costs about a third more disk for a surface; docs/FORMAT.md section 8).
+    #[arg(long)]
+    progressive: bool,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,

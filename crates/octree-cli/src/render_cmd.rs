@@ -21,6 +21,9 @@ struct Report<'a> {
     output: String,
     build_seconds: f64,
     leaves: u32,
+    /// Bytes of the .oct file read (with --max-depth on an .oct input).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bytes_read: Option<u64>,
     frame: &'a FrameStats,
     /// Full tracing, when `--verify` rendered it.
     full: Option<&'a FrameStats>,
@@ -52,15 +55,18 @@ fn ray_cast(
 
 pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     let threads = resolve_threads(a.threads);
-    let mut loaded = input::load(a.scene.as_deref(), a.width, a.height, threads)?;
+    let mut loaded = input::load_to_depth(a.scene.as_deref(), a.width, a.height, threads, a.max_depth)?;
     if a.lod < 0.0 || !a.lod.is_finite() {
         return Err(CliError(format!("--lod {}: must be finite and >= 0", a.lod)));
     }
-    if (a.lod > 0.0 || a.max_depth.is_some()) && loaded.tree.aggregates().is_none() {
+    if a.lod > 0.0 && loaded.tree.aggregates().is_none() {
         // One copy for the pass; aggregates add at most 16 bytes per node.
         loaded.tree = loaded.tree.clone().with_aggregates(octree_core::ColourFilter::Mean);
     }
-    if let Some(d) = a.max_depth {
+    if let Some(d) = a.max_depth
+        && d < loaded.tree.depth()
+    {
+        // A built scene (an .oct file came truncated from the loader).
         loaded.tree = loaded.tree.truncated(d);
     }
     let coherent = |kind| CoherentSchedule::new(kind, a.spacing, a.colour_tolerance);
@@ -121,6 +127,7 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
             output: a.output.display().to_string(),
             build_seconds: loaded.build_seconds,
             leaves: loaded.tree.n_leaves(),
+            bytes_read: loaded.bytes_read,
             frame: s,
             full: full.as_ref().map(|f| &f.stats),
             verify,

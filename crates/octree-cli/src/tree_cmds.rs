@@ -21,7 +21,11 @@ pub fn build(a: &BuildArgs) -> Result<(), CliError> {
         FormArg::Volume => Form::Volume,
     });
     let (tree, seconds) = input::build_scene(&scene, resolve_threads(a.threads), form)?;
-    let bytes = tree.save(&a.output)?;
+    let bytes = if a.progressive {
+        tree.save_progressive(&a.output, octree_core::ColourFilter::Mean)?
+    } else {
+        tree.save(&a.output)?
+    };
     let mut out = std::io::stdout().lock();
     if a.json {
         let v = serde_json::json!({
@@ -31,6 +35,7 @@ pub fn build(a: &BuildArgs) -> Result<(), CliError> {
             "form": tree.form().name(),
             "leaves": tree.n_leaves(),
             "bytes_on_disk": bytes,
+            "progressive": a.progressive,
             "seconds": seconds,
         });
         writeln!(out, "{v:#}").map_err(stdout_error)?;

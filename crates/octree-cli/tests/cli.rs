@@ -594,3 +594,101 @@ fn csg_bad_input_fails_cleanly() {
     let o = octree(&d, &["csg", "union", "ball.oct", "ball.oct"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// A sphere deep enough for level of detail to matter.
+const SPHERE_SCENE: &str = r#"Scene(
+    source: Sphere((centre: (0.0, 0.0, 0.0), radius: 1.0, colour: (200, 80, 40))),
+    depth: 7,
+    camera: (eye: (0.0, 0.5, 3.0), target: (0.0, 0.0, 0.0), fov_y: 40),
+    image: (width: 96, height: 64),
+)
+"#;
+
+#[test]
+fn lod_max_depth_and_progressive_files() {
+    let d = temp_dir("lod");
+    write(&d, "s.ron", SPHERE_SCENE);
+    ok(&d, &["build", "s.ron", "-o", "plain.oct"]);
+    let out = ok(&d, &["build", "s.ron", "-o", "prog.oct", "--progressive", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["progressive"], true, "{out}");
+    let size = std::fs::metadata(d.join("prog.oct")).unwrap().len();
+    let plain = std::fs::metadata(d.join("plain.oct")).unwrap().len();
+    assert!(size > plain, "the levels cost disk: {size} vs {plain}");
+    // `info` reads a progressive file as its whole tree.
+    let info = ok(&d, &["info", "prog.oct", "--json"]);
+    let plain_info = ok(&d, &["info", "plain.oct", "--json"]);
+    let (a, b): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(&info).unwrap(),
+        serde_json::from_str(&plain_info).unwrap(),
+    );
+    assert_eq!(a["leaves"], b["leaves"], "{info}");
+
+    // --max-depth on a progressive file reads only a prefix, and more for
+    // a deeper level; at the full depth it renders the same image.
+    let mut last = 0;
+    for depth in ["3", "5", "7"] {
+        let out = ok(
+            &d,
+            &["render", "prog.oct", "--max-depth", depth, "-o", "p.png", "--json"],
+        );
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let read = v["bytes_read"].as_u64().unwrap();
+        assert!(read > last && read <= size, "depth {depth}: read {read} of {size}");
+        if depth != "7" {
+            assert!(read < size / 2, "depth {depth}: read {read} of {size}");
+        }
+        last = read;
+    }
+    ok(&d, &["render", "plain.oct", "-o", "plain.png"]);
+    ok(&d, &["render", "prog.oct", "--max-depth", "7", "-o", "p7.png"]);
+    let same = |a: &str, b: &str| std::fs::read(d.join(a)).unwrap() == std::fs::read(d.join(b)).unwrap();
+    assert!(same("plain.png", "p7.png"), "the whole depth renders the whole tree");
+    // The same truncation from a progressive and from a plain file (an .oct
+    // gets a camera that frames the tree, so images of the scene differ).
+    ok(&d, &["render", "prog.oct", "--max-depth", "4", "-o", "p4.png"]);
+    ok(&d, &["render", "plain.oct", "--max-depth", "4", "-o", "q4.png"]);
+    assert!(same("p4.png", "q4.png"), "progressive and plain truncations differ");
+    assert!(!same("p4.png", "plain.png"), "depth 4 is coarser");
+
+    // --lod 0 is exact; a threshold visits fewer nodes and is verified
+    // against full tracing.
+    ok(&d, &["render", "s.ron", "-o", "exact.png"]);
+    ok(&d, &["render", "s.ron", "--lod", "0", "-o", "lod0.png"]);
+    assert!(same("exact.png", "lod0.png"), "--lod 0 is not exact");
+    let full: serde_json::Value = serde_json::from_str(&ok(&d, &["render", "s.ron", "-o", "e.png", "--json"])).unwrap();
+    let out = ok(
+        &d,
+        &["render", "s.ron", "--lod", "4", "-o", "lod4.png", "--json", "--verify"],
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(
+        v["frame"]["nodes_per_ray"].as_f64().unwrap() < full["frame"]["nodes_per_ray"].as_f64().unwrap(),
+        "{out}"
+    );
+    assert!(v["verify"]["leaf_mismatches"].as_u64().unwrap() > 0, "{out}");
+
+    // Bad values: a clean error naming the option, no panic.
+    fails(&d, &["render", "s.ron", "--lod=-1", "-o", "x.png"], &["--lod"]);
+    fails(&d, &["render", "s.ron", "--lod", "NaN", "-o", "x.png"], &["--lod"]);
+    let o = octree(&d, &["render", "s.ron", "--max-depth", "15", "-o", "x.png"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("--max-depth"),
+        "{}",
+        stderr(&o)
+    );
+    // A damaged progressive file: an error naming the file.
+    let mut b = std::fs::read(d.join("prog.oct")).unwrap();
+    b[20] ^= 0xff;
+    std::fs::write(d.join("bad.oct"), &b).unwrap();
+    fails(
+        &d,
+        &["render", "bad.oct", "--max-depth", "3", "-o", "x.png"],
+        &["bad.oct"],
+    );
+    fails(&d, &["info", "bad.oct"], &["bad.oct"]);
+    b.truncate(b.len() / 2);
+    std::fs::write(d.join("cut.oct"), &b).unwrap();
+    fails(&d, &["render", "cut.oct", "-o", "x.png"], &["cut.oct"]);
+    assert!(!d.join("x.png").exists(), "nothing written on failure");
+}

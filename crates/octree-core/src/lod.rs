@@ -346,21 +346,6 @@ impl Tree {
         Tree::from_bfs(self.form(), depth, *self.frame(), root, masks, channels)
             .expect("truncating a valid tree gives a valid tree")
     }
-
-    /// Load the `.oct` file at `path` only to `depth` (progressive loading).
-    ///
-    /// What is read: the whole file is read and every section is decoded and
-    /// validated, then the tree is truncated ([`Tree::truncated`]), so the
-    /// result equals `Tree::load(path)?.truncated(depth)`. This is *not* a
-    /// prefix read: the node masks are one zstd frame of byte planes over
-    /// all nodes and the channels are not ordered by depth (see
-    /// `docs/LOD.md`). It saves memory and time after loading, not I/O.
-    ///
-    /// # Errors
-    /// Any error of [`Tree::load`].
-    pub fn load_to_depth(path: &std::path::Path, depth: u8) -> Result<Tree, Error> {
-        Ok(Tree::load(path)?.truncated(depth))
-    }
 }
 
 /// Where a truncated tree's leaf takes its channel values from.

@@ -18,7 +18,8 @@
 //! structure. Any fault is a typed [`Error`]; nothing here panics on input.
 //!
 //! Not here: which files a program reads or where it keeps them (the caller
-//! picks the path); memory mapping; partial or streaming loads.
+//! picks the path); memory mapping; the progressive container and partial
+//! loads (`progressive`, which stores version-1 images).
 
 use std::fs;
 use std::io::{self, Write};
@@ -435,6 +436,10 @@ impl Tree {
     /// be right (trailing bytes, lengths that disagree with the header, bad
     /// zstd data, broken tree invariants).
     pub fn from_bytes(bytes: &[u8]) -> Result<Tree, Error> {
+        if crate::progressive::is_progressive(bytes) {
+            // A progressive file (`progressive`): its last level is the tree.
+            return crate::progressive::last_level(bytes);
+        }
         decode(bytes)
     }
 
@@ -628,7 +633,7 @@ fn zigzag_delta_u32(v: &[u32]) -> Vec<u32> {
 }
 
 /// Write `bytes` to `path` through a fresh temporary file beside it.
-fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let name = path
         .file_name()
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;

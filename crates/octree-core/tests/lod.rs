@@ -254,7 +254,19 @@ fn load_to_depth_equals_truncated() {
     let p = dir.join("t.oct");
     t.save(&p).unwrap();
     for d in [0, 2, 4, 6, 9] {
-        assert_eq!(Tree::load_to_depth(&p, d).unwrap(), t.truncated(d));
+        // A version-1 file is read whole, then truncated.
+        let (got, read) = Tree::load_to_depth(&p, d).unwrap();
+        assert_eq!(got, t.truncated(d));
+        assert_eq!(read, std::fs::metadata(&p).unwrap().len());
+    }
+    // A progressive file is read only up to the level asked for.
+    let q = dir.join("p.oct");
+    let total = t.save_progressive(&q, ColourFilter::Mean).unwrap();
+    for d in [0, 2, 4, 6, 9] {
+        let (got, read) = Tree::load_to_depth(&q, d).unwrap();
+        // `t` has aggregates, so every level keeps them.
+        assert_eq!(got, t.truncated(d), "depth {d}");
+        assert!(d >= 6 || read < total / 2, "depth {d}: read {read} of {total} bytes");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
