@@ -81,6 +81,10 @@ pub struct SweepDef {
     /// (speed against error only).
     #[serde(default)]
     pub lod_thresholds: Vec<f64>,
+    /// Depths to truncate the last depth's tree to (`octree render
+    /// --max-depth`), run at the last depth beside the thresholds.
+    #[serde(default)]
+    pub max_depths: Vec<u8>,
 }
 
 /// The whole file.

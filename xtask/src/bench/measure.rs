@@ -563,12 +563,17 @@ pub const SWEEP_KEYS: [&str; 4] = ["full", "area", "area+colour", "exact"];
 
 /// One depth of the sweep: the [`SWEEP_KEYS`] schedules, then view-dependent
 /// rendering (`LodSchedule`) at each of `lod` thresholds (pixels) on the
-/// tree with its node aggregates.
+/// tree with its node aggregates, then full tracing of the tree truncated to
+/// each of `max_depths` (`Tree::truncated`, what `--max-depth` renders).
+/// Errors are against this depth's full tracing and the exact spheres; the
+/// `depth` of a truncated point is the truncation's, `voxel_world` this
+/// depth's voxel.
 pub fn sweep_depth(
     scene: &Scene,
     s: &RowSetup<'_>,
     hits: &[Option<ExactHit>],
     lod: &[f64],
+    max_depths: &[u8],
 ) -> anyhow::Result<Vec<SweepPoint>> {
     (s.progress)("build");
     let (tree, build_s) = build(scene, s.threads, scene.form())?;
@@ -601,7 +606,7 @@ pub fn sweep_depth(
             full = Some(f);
         }
     }
-    if lod.is_empty() {
+    if lod.is_empty() && max_depths.is_empty() {
         return Ok(out);
     }
     (s.progress)("aggregates");
@@ -625,6 +630,32 @@ pub fn sweep_depth(
             one,
             surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
             leaf_mismatch_pct: e.leaf_mismatch_pct,
+            psnr_db: e.psnr_db,
+        });
+    }
+    for &d in max_depths.iter().filter(|&&d| d < depth) {
+        let key = format!("max-depth {d}");
+        (s.progress)(&key);
+        let t = Instant::now();
+        let small = tree.truncated(d);
+        let truncate_s = t.elapsed().as_secs_f64();
+        let r = renderer("full", s.spacing, s.tolerance);
+        let (f, one) = timed(&r, &small, &cam, &sh, 1, s.reps, None)?;
+        // Leaf ids of a truncated tree number other leaves: only hit
+        // against miss means anything, so the mismatch column counts those
+        // (silhouette changes).
+        let e = error(&full, &f, voxel)?;
+        let c = compare(&full, &f)?;
+        let silhouette_pct = 100.0 * c.hit_miss_mismatches.unwrap_or(0) as f64 / c.pixels.max(1) as f64;
+        out.push(SweepPoint {
+            depth: d,
+            boundary_voxels: small.kind_counts().boundary_voxel,
+            build_seconds: build_s + aggregates_s + truncate_s,
+            key,
+            voxel_world: voxel,
+            one,
+            surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
+            leaf_mismatch_pct: silhouette_pct,
             psnr_db: e.psnr_db,
         });
     }

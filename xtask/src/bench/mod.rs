@@ -552,12 +552,12 @@ fn sweep(
                 images: None,
                 progress: &phase,
             };
-            let lod: &[f64] = if Some(&d) == depths.last() {
-                &def.lod_thresholds
+            let (lod, max_depths): (&[f64], &[u8]) = if Some(&d) == depths.last() {
+                (&def.lod_thresholds, &def.max_depths)
             } else {
-                &[]
+                (&[], &[])
             };
-            let pts = measure::sweep_depth(&scene, &s, &hits, lod)?;
+            let pts = measure::sweep_depth(&scene, &s, &hits, lod, max_depths)?;
             let full = &pts[0];
             let voxel = full.voxel_world;
             progress.done(&format!(
@@ -714,6 +714,27 @@ fn write_plot(out: &Path, o: &SweepOutcome) -> anyhow::Result<()> {
     };
     if !lod.points.is_empty() {
         series.push(lod);
+    }
+    let truncated = plot::Series {
+        name: "max depth (truncated last depth), median".into(),
+        colour: "#8c564b",
+        dashed: false,
+        points: o
+            .points
+            .iter()
+            .filter(|p| p.key.starts_with("max-depth"))
+            .map(|p| {
+                let label = p.key.trim_start_matches("max-depth ").to_string();
+                (
+                    p.one.best(),
+                    p.surface.depth_voxels.p50 * p.voxel_world,
+                    format!("D{label}"),
+                )
+            })
+            .collect(),
+    };
+    if !truncated.points.is_empty() {
+        series.push(truncated);
     }
     series.push(series_of("full", colours[0], true, |s| s.p99, "full, p99".into()));
     series.push(series_of(

@@ -721,7 +721,9 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                     "Scene `{}`, exact surface: {}. One thread. Error: hit depth against the exact sphere \
                      surface (voxels of that depth). `lod N px`: view-dependent rendering (`LodSchedule`, \
                      nodes under N pixels shaded from their aggregates) at the last depth; its build time \
-                     includes the aggregates. \
+                     includes the aggregates. `max-depth D`: the last depth's tree truncated to D \
+                     (`--max-depth`), full tracing; its leaf-mismatch column counts hit against miss only \
+                     (a truncated tree numbers its leaves anew), its depth column is D. \
                      Plot: `speed-vs-error.svg`.\n",
                     sw.scene.as_deref().unwrap_or("?"),
                     sw.exact.as_deref().unwrap_or("?")
