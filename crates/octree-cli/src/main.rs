@@ -215,7 +215,7 @@ struct BuildArgs {
     threads: usize,
     /// Write a progressive file: the tree truncated to every depth from 0 up, coarsest first, each level
     /// a complete tree with node aggregates, so that `octree render --max-depth D` reads only the file's
-    /// prefix up to level D (costs about a third more disk for a surface; docs/FORMAT.md section 8).
+    /// prefix up to level D (costs disk: 1.5x the plain file for the molecule; docs/FORMAT.md section 9).
     #[arg(long)]
     progressive: bool,
     /// Print the summary as JSON.

@@ -3,9 +3,11 @@
 //! Trajectory coherence (paper section 5): the trajectories of reference
 //! rays, the common path of two trajectories, the restart of an intermediate
 //! ray at the fork node with a fallback to a full trace, the pixel orders of
-//! the linear and area schedules as index plans, and, beyond the paper, an
-//! exact certificate (a conservative cone over a block of rays) that tells
-//! when a restarted ray's hit is provably the first hit.
+//! the linear and area schedules as index plans, and, beyond the paper, what
+//! the exact schedule stands on: the clearance of a conservative cone over a
+//! block of rays (no occupied leaf nearer than it along the cone's axis) and
+//! a cached point location that turns the ray's point before the clearance
+//! into a branch for `octree_trace::trace_resume`.
 //!
 //! What this crate must never do: know about colours, shading, images or
 //! threads (the schedules that use it live in `octree-render`); change what

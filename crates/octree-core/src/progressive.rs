@@ -1,6 +1,6 @@
 //! Progressive `.oct` files: the tree stored as a pyramid of levels, so
 //! that a prefix of the file is a valid coarser tree and loading to a depth
-//! reads only that prefix (`docs/FORMAT.md`, section 8).
+//! reads only that prefix (`docs/FORMAT.md`, section 9).
 //!
 //! Layout: a 24-byte index header (magic `\x89OCP\r\n\x1a\n`, version,
 //! level count), one 16-byte index entry per level (its depth and byte
@@ -11,9 +11,9 @@
 //! validated completely; nothing here trusts a length it has not checked
 //! against the index and the file size.
 //!
-//! The price is disk: a level holds its coarser levels' nodes again. A
-//! surface's voxels grow about fourfold per level, so the levels before the
-//! last add about a third (measured in `docs/LOD.md`).
+//! The price is disk: a level holds its coarser levels' nodes again; on
+//! the molecule the file is 1.5 times the plain one (`docs/FORMAT.md`,
+//! section 9).
 //!
 //! Not here: the version-1 codec (`storage`), truncation (`lod`).
 
