@@ -100,7 +100,8 @@ enum ScheduleArg {
     Linear,
     /// The paper's area schedule: base rows by the linear schedule, the rows between from their paths.
     Area,
-    /// Area references, other pixels restarted only where provably exact (equals full tracing).
+    /// Equals full tracing by construction: per `--spacing` x `--spacing` block a cone proves the rays empty up
+    /// to a depth, and each ray resumes there (docs/COHERENCE.md).
     Exact,
 }
 
@@ -132,11 +133,12 @@ struct RenderArgs {
     /// How pixels get their hits: full tracing or a trajectory-coherence schedule.
     #[arg(long, value_enum, default_value_t = ScheduleArg::Full)]
     schedule: ScheduleArg,
-    /// Distance in pixels between reference rays of the coherence schedules (2..=16; the paper uses 4).
+    /// Distance in pixels between reference rays of the coherence schedules, and the block side of `exact`
+    /// (2..=16; the paper uses 4).
     #[arg(long, default_value_t = 4)]
     spacing: u32,
-    /// Colour coherence of the coherence schedules: a pixel between two neighbours whose colours differ by less
-    /// than T in every channel gets their mean, untraced; 0 turns it off.
+    /// Colour coherence of the paper's schedules (linear, area): a pixel between two neighbours whose colours
+    /// differ by less than T in every channel gets their mean, untraced; 0 turns it off. Not with `exact`.
     #[arg(long, value_name = "T", default_value_t = 0)]
     colour_tolerance: u8,
     /// Use the back-to-front direct renderer (leaves splatted over their projected footprint) instead of ray casting.

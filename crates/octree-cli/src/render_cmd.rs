@@ -69,6 +69,12 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         // A built scene (an .oct file came truncated from the loader).
         loaded.tree = loaded.tree.truncated(d);
     }
+    if a.schedule == ScheduleArg::Exact && a.colour_tolerance > 0 {
+        return Err(CliError(format!(
+            "--colour-tolerance {}: colour coherence guesses pixels, so it does not combine with --schedule exact",
+            a.colour_tolerance
+        )));
+    }
     let coherent = |kind| CoherentSchedule::new(kind, a.spacing, a.colour_tolerance);
     let schedule: Box<dyn Schedule> = match a.schedule {
         ScheduleArg::Full => Box::new(FullSchedule),

@@ -671,6 +671,20 @@ fn lod_max_depth_and_progressive_files() {
     // Bad values: a clean error naming the option, no panic.
     fails(&d, &["render", "s.ron", "--lod=-1", "-o", "x.png"], &["--lod"]);
     fails(&d, &["render", "s.ron", "--lod", "NaN", "-o", "x.png"], &["--lod"]);
+    fails(
+        &d,
+        &[
+            "render",
+            "s.ron",
+            "--schedule",
+            "exact",
+            "--colour-tolerance",
+            "8",
+            "-o",
+            "x.png",
+        ],
+        &["--colour-tolerance", "exact"],
+    );
     let o = octree(&d, &["render", "s.ron", "--max-depth", "15", "-o", "x.png"]);
     assert!(
         !o.status.success() && stderr(&o).contains("--max-depth"),

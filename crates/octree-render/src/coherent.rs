@@ -49,10 +49,13 @@ pub struct CoherentSchedule {
 }
 
 impl CoherentSchedule {
-    /// A schedule; `spacing` (distance between references) is clamped to
-    /// 2..=16, `colour_tolerance` 0 turns colour coherence off.
+    /// A schedule; `spacing` (distance between references, the block side
+    /// of `Exact`) is clamped to 2..=16, `colour_tolerance` 0 turns colour
+    /// coherence off (`Exact` has none: the tolerance is ignored).
     pub fn new(kind: Coherence, spacing: u32, colour_tolerance: u8) -> CoherentSchedule {
         let spacing = spacing.clamp(2, 16);
+        // Colour coherence guesses pixels; the exact schedule never does.
+        let colour_tolerance = if kind == Coherence::Exact { 0 } else { colour_tolerance };
         let base = match kind {
             Coherence::Linear => "linear",
             Coherence::Area => "area",
