@@ -215,16 +215,7 @@ pub fn trace_resume(tree: &Tree, ray: &IndexRay, at: &Resume<'_>, stats: &mut St
         return None;
     }
     let setup = Setup::new(ray);
-    let mut w = Walker {
-        nodes: tree.nodes(),
-        setup,
-        visited: 0,
-        branch: [0; BRANCH],
-        kids: [0; BRANCH],
-        len: 0,
-        leaf: 0,
-        kind: NodeKind::BoundaryVoxel,
-    };
+    let mut w = Walker::new(tree, setup);
     let mut found = None;
     // The ray in the box one level deeper, to derive the parent's exactly
     // (without a clip there is no start to carry).
@@ -839,7 +830,21 @@ struct Walker<'a> {
     kind: NodeKind,
 }
 
-impl Walker<'_> {
+impl<'a> Walker<'a> {
+    /// A walker over `tree` for a ray with `setup`, before any step.
+    fn new(tree: &'a Tree, setup: &'static Setup) -> Walker<'a> {
+        Walker {
+            nodes: tree.nodes(),
+            setup,
+            visited: 0,
+            branch: [0; BRANCH],
+            kids: [0; BRANCH],
+            len: 0,
+            leaf: 0,
+            kind: NodeKind::BoundaryVoxel,
+        }
+    }
+
     /// Child `c` of `n` is the hit leaf, `n` at `depth`.
     #[cold]
     fn hit(&mut self, n: &Node, c: u8, depth: usize) {
@@ -866,16 +871,7 @@ fn run(
     mut path: Option<&mut Path>,
     stats: &mut Stats,
 ) -> Option<Hit> {
-    let mut w = Walker {
-        nodes: tree.nodes(),
-        setup,
-        visited: 0,
-        branch: [0; BRANCH],
-        kids: [0; BRANCH],
-        len: 0,
-        leaf: 0,
-        kind: NodeKind::BoundaryVoxel,
-    };
+    let mut w = Walker::new(tree, setup);
     let found = if seg.wo == NO_CLIP {
         enter(&mut w, node, &seg.seg, state, depth)
     } else {
