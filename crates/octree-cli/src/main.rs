@@ -133,10 +133,10 @@ struct RenderArgs {
     /// How pixels get their hits: full tracing or a trajectory-coherence schedule.
     #[arg(long, value_enum, default_value_t = ScheduleArg::Full)]
     schedule: ScheduleArg,
-    /// Distance in pixels between reference rays of the coherence schedules, and the block side of `exact`
-    /// (2..=16; the paper uses 4).
-    #[arg(long, default_value_t = 4)]
-    spacing: u32,
+    /// Distance in pixels between reference rays of linear and area (default 4, the paper's), or the block
+    /// side of exact (default 8, measured fastest); 2..=16.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(2..=16))]
+    spacing: Option<u32>,
     /// Colour coherence of the paper's schedules (linear, area): a pixel between two neighbours whose colours
     /// differ by less than T in every channel gets their mean, untraced; 0 turns it off. Not with `exact`.
     #[arg(long, value_name = "T", default_value_t = 0)]

@@ -28,6 +28,18 @@ use octree_trace::{Stats, trace, trace_resume};
 
 use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut};
 
+/// The paper's reference spacing (section 5): its linear and area
+/// schedules' default.
+pub const PAPER_SPACING: u32 = 4;
+
+/// The exact schedule's default block side. Measured at 1600x1200, one
+/// thread (`octree render SCENE --schedule exact --spacing S`, fastest of
+/// 3): molecule 0.212 / 0.181 / 0.178 s for S = 4 / 8 / 16 (full 0.422),
+/// city 0.352 / 0.298 / 0.303 (full 0.566), MRI 0.243 / 0.203 / 0.208
+/// (full 0.449): a cone per 8x8 block costs a quarter of the searches of
+/// 4x4 and proves almost as much.
+pub const EXACT_BLOCK: u32 = 8;
+
 /// Which coherence schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Coherence {
@@ -62,7 +74,12 @@ impl CoherentSchedule {
             Coherence::Exact => "exact",
         };
         let mut name = base.to_string();
-        if spacing != 4 {
+        let default = if kind == Coherence::Exact {
+            EXACT_BLOCK
+        } else {
+            PAPER_SPACING
+        };
+        if spacing != default {
             name = format!("{name}-{spacing}");
         }
         if colour_tolerance > 0 {

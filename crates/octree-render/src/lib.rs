@@ -31,7 +31,7 @@ pub mod schedule;
 pub mod shade;
 
 pub use camera::{Camera, MAX_IMAGE_SIDE};
-pub use coherent::{Coherence, CoherentSchedule};
+pub use coherent::{Coherence, CoherentSchedule, EXACT_BLOCK, PAPER_SPACING};
 pub use compare::{Comparison, compare, compare_rgb};
 pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};

@@ -69,7 +69,13 @@ pub fn renderer(key: &str, spacing: u32, tolerance: u8) -> Renderer {
         "linear" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Linear, spacing, 0))),
         "area" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Area, spacing, 0))),
         "area+colour" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Area, spacing, tolerance))),
-        "exact" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Exact, spacing, 0))),
+        // The exact schedule's blocks are its own parameter (not the paper's
+        // reference spacing): its default.
+        "exact" => Renderer::Traced(Box::new(CoherentSchedule::new(
+            Coherence::Exact,
+            octree_render::EXACT_BLOCK,
+            0,
+        ))),
         "direct" => Renderer::Direct,
         "float" => Renderer::Traced(Box::new(FloatSchedule)),
         other => unreachable!("unknown column {other}"),

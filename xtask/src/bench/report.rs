@@ -447,8 +447,13 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
     let _ = writeln!(s, "- Date: {}; wall time {:.0} s", m.date, run.wall_seconds);
     let _ = writeln!(
         s,
-        "- Frames: {}x{}, fastest of {} run(s) per cell; coherence spacing {}, colour tolerance {}",
-        st.width, st.height, st.reps, st.spacing, st.colour_tolerance
+        "- Frames: {}x{}, fastest of {} run(s) per cell; coherence spacing {} (exact: blocks of {}), colour tolerance {}",
+        st.width,
+        st.height,
+        st.reps,
+        st.spacing,
+        octree_render::EXACT_BLOCK,
+        st.colour_tolerance
     );
     let _ = writeln!(s, "- Command: `{}`\n", st.command);
     if !run.failures.is_empty() {
