@@ -1,6 +1,6 @@
 //! Writes a seed corpus for the `load` fuzz target: small `.oct` files of
 //! every form and channel layout, each also in the decoded-sections form
-//! that `octree_fuzz::recompress` reads.
+//! that `octree_fuzz::recompress` reads and as a progressive file.
 //!
 //! `cargo run --manifest-path fuzz/Cargo.toml --example seeds -- fuzz/corpus/load`
 
@@ -64,5 +64,11 @@ fn main() {
         let raw = octree_fuzz::decompressed(&b).expect("a valid file decompresses");
         std::fs::write(dir.join(format!("seed-{i:02}-decoded.oct")), &raw).expect("write a seed");
         println!("seed {i:02}: {} bytes, {} decoded", b.len(), raw.len());
+        // The progressive container of the same tree (its index and every
+        // level go through the loader too).
+        if t.depth() > 0 {
+            let p = t.to_progressive_bytes(octree_core::ColourFilter::Mean);
+            std::fs::write(dir.join(format!("seed-{i:02}-progressive.oct")), &p).expect("write a seed");
+        }
     }
 }
