@@ -557,6 +557,8 @@ pub struct SweepPoint {
     /// World edge of a voxel at this depth.
     pub voxel_world: f64,
     pub one: Timing,
+    /// Nodes visited per traversal (frame statistics).
+    pub nodes_per_ray: f64,
     pub surface: SurfaceError,
     /// Against full tracing at the same depth (a LOD node hit counts).
     pub leaf_mismatch_pct: f64,
@@ -604,6 +606,7 @@ pub fn sweep_depth(
             key: key.to_string(),
             voxel_world: voxel,
             one,
+            nodes_per_ray: f.stats.nodes_per_ray,
             surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
             leaf_mismatch_pct: e.map_or(0.0, |e| e.leaf_mismatch_pct),
             psnr_db: e.and_then(|e| e.psnr_db),
@@ -634,6 +637,7 @@ pub fn sweep_depth(
             key,
             voxel_world: voxel,
             one,
+            nodes_per_ray: f.stats.nodes_per_ray,
             surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
             leaf_mismatch_pct: e.leaf_mismatch_pct,
             psnr_db: e.psnr_db,
@@ -660,6 +664,7 @@ pub fn sweep_depth(
             key,
             voxel_world: voxel,
             one,
+            nodes_per_ray: f.stats.nodes_per_ray,
             surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
             leaf_mismatch_pct: silhouette_pct,
             psnr_db: e.psnr_db,

@@ -735,18 +735,18 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                 );
                 let _ = writeln!(
                     s,
-                    "| depth | voxel (world) | boundary voxels | build s | schedule | CPU s/frame | us/ray | along ray median (vox) | mean (vox) | p99 (vox) | max (vox) | to surface mean (vox) | max (vox) | to surface mean (world) | silhouette % | leaf mismatch vs full % | PSNR vs full dB |"
+                    "| depth | voxel (world) | boundary voxels | build s | schedule | CPU s/frame | us/ray | nodes/ray | along ray median (vox) | mean (vox) | p99 (vox) | max (vox) | to surface mean (vox) | max (vox) | to surface mean (world) | silhouette % | leaf mismatch vs full % | PSNR vs full dB |"
                 );
                 let _ = writeln!(
                     s,
-                    "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+                    "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
                 );
                 for p in &sw.points {
                     let v = p.voxel_world;
                     let (e, t) = (&p.surface.depth_voxels, &p.surface.surface_voxels);
                     let _ = writeln!(
                         s,
-                        "| {} | {:.4} | {} | {:.2} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} | {} |",
+                        "| {} | {:.4} | {} | {:.2} | {} | {:.3} | {:.2} | {:.1} | {:.3} | {:.3} | {:.2} | {:.1} | {:.3} | {:.2} | {:.4} | {:.3} | {:.3} | {} |",
                         p.depth,
                         v,
                         thousands(p.boundary_voxels),
@@ -754,6 +754,7 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                         short(&p.key),
                         p.one.best(),
                         p.one.best_us(),
+                        p.nodes_per_ray,
                         e.p50,
                         e.mean,
                         e.p99,
