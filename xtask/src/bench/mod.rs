@@ -698,43 +698,32 @@ fn write_plot(out: &Path, o: &SweepOutcome) -> anyhow::Result<()> {
         .zip(colours)
         .map(|(k, c)| series_of(k, c, false, |s| s.p50, format!("{k}, median")))
         .collect();
-    let lod = plot::Series {
-        name: "LOD at the last depth, median".into(),
-        colour: "#ff7f0e",
+    // The points whose key starts with `prefix`, labelled by the rest of it.
+    let labelled = |name: &str, colour: &'static str, prefix: &str, label: &dyn Fn(&str) -> String| plot::Series {
+        name: name.into(),
+        colour,
         dashed: false,
         points: o
             .points
             .iter()
-            .filter(|p| p.key.starts_with("lod"))
-            .map(|p| {
-                let label = p.key.trim_start_matches("lod ").to_string();
-                (p.one.best(), p.surface.depth_voxels.p50 * p.voxel_world, label)
+            .filter_map(|p| {
+                let rest = p.key.strip_prefix(prefix)?;
+                Some((p.one.best(), p.surface.depth_voxels.p50 * p.voxel_world, label(rest)))
             })
             .collect(),
     };
-    if !lod.points.is_empty() {
-        series.push(lod);
-    }
-    let truncated = plot::Series {
-        name: "max depth (truncated last depth), median".into(),
-        colour: "#8c564b",
-        dashed: false,
-        points: o
-            .points
-            .iter()
-            .filter(|p| p.key.starts_with("max-depth"))
-            .map(|p| {
-                let label = p.key.trim_start_matches("max-depth ").to_string();
-                (
-                    p.one.best(),
-                    p.surface.depth_voxels.p50 * p.voxel_world,
-                    format!("D{label}"),
-                )
-            })
-            .collect(),
-    };
-    if !truncated.points.is_empty() {
-        series.push(truncated);
+    for extra in [
+        labelled("LOD at the last depth, median", "#ff7f0e", "lod ", &|r| r.to_string()),
+        labelled(
+            "max depth (truncated last depth), median",
+            "#8c564b",
+            "max-depth ",
+            &|r| format!("D{r}"),
+        ),
+    ] {
+        if !extra.points.is_empty() {
+            series.push(extra);
+        }
     }
     series.push(series_of("full", colours[0], true, |s| s.p99, "full, p99".into()));
     series.push(series_of(
