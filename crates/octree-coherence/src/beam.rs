@@ -132,47 +132,16 @@ struct Search<'a> {
     offset: [[f64; 5]; 8],
     /// The children by their axial offset, nearest first.
     order: [u8; 8],
-    max_depth: u8,
-    /// Nodes whose edge is below `slope` times their depth count as occupied.
-    slope: f64,
     best: f64,
     visited: u64,
 }
 
-/// How far [`clearance`] searches: every limit gives a smaller, still
-/// valid bound for less work.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Limits {
-    /// Nodes at this depth count as occupied leaves.
-    pub max_depth: u8,
-    /// Nodes whose edge is below `slope` times their axial depth count as
-    /// occupied leaves (the cone's width there is about that size when
-    /// `slope` is its angular width): 0 for none.
-    pub slope: f64,
-    /// The bound returned is at most `cap` (`f64::INFINITY` for none): a
-    /// caller that only needs the bound up to some depth saves the search
-    /// beyond it. With a finite cap, the result no longer tells that the
-    /// cone meets nothing.
-    pub cap: f64,
-}
-
-impl Limits {
-    /// No limits: the exact clearance.
-    pub const NONE: Limits = Limits {
-        max_depth: octree_core::MAX_DEPTH,
-        slope: 0.0,
-        cap: f64::INFINITY,
-    };
-}
-
 /// A lower bound of the axial depth ([`Cone::depth`]) of every occupied leaf
 /// that meets `cone`, or `f64::INFINITY` when none does: then no ray inside
-/// the cone hits anything. Integer units. Nodes at `max_depth` count as
-/// occupied leaves (a looser bound for a cheaper search). Front to back with
+/// the cone hits anything. Integer units. Front to back with
 /// pruning: boxes no nearer than the best bound so far are not opened.
 /// `stats.nodes_visited` counts the nodes opened.
-pub fn clearance(tree: &Tree, cone: &Cone, limits: Limits, stats: &mut Stats) -> f64 {
-    let max_depth = limits.max_depth;
+pub fn clearance(tree: &Tree, cone: &Cone, stats: &mut Stats) -> f64 {
     let (lo, hi) = bounds(&CellBox::ROOT);
     if !cone.meets(lo, hi) {
         return f64::INFINITY;
@@ -200,26 +169,23 @@ pub fn clearance(tree: &Tree, cone: &Cone, limits: Limits, stats: &mut Stats) ->
         corner,
         offset,
         order,
-        max_depth,
-        slope: limits.slope,
-        best: limits.cap,
+        best: f64::INFINITY,
         visited: 0,
     };
     match tree.root_child() {
         Child::Empty => {}
-        Child::Leaf { .. } => s.best = s.best.min(root_depth),
-        Child::Node(_) if max_depth == 0 => s.best = s.best.min(root_depth),
-        Child::Node(i) => s.visit(i, 0, ROOT_EDGE as f64, base),
+        Child::Leaf { .. } => s.best = root_depth,
+        Child::Node(i) => s.visit(i, ROOT_EDGE as f64, base),
     }
     stats.nodes_visited += s.visited;
     s.best
 }
 
 impl Search<'_> {
-    /// Open `node` at `depth` whose box has edge `edge` and whose lowest
-    /// corner gives the values `base` (four plane values, then the axial
-    /// depth, each of the corner itself).
-    fn visit(&mut self, node: u32, depth: u8, edge: f64, base: [f64; 5]) {
+    /// Open `node`, whose box has edge `edge` and whose lowest corner gives
+    /// the values `base` (four plane values, then the axial depth, each of
+    /// the corner itself).
+    fn visit(&mut self, node: u32, edge: f64, base: [f64; 5]) {
         self.visited += 1;
         let n = *self.tree.node(node);
         let half = edge * 0.5;
@@ -250,8 +216,7 @@ impl Search<'_> {
             match n.child(c) {
                 Child::Empty => {}
                 Child::Leaf { .. } => self.best = z,
-                Child::Node(_) if depth + 1 >= self.max_depth || half < self.slope * z => self.best = z,
-                Child::Node(j) => self.visit(j, depth + 1, half, v),
+                Child::Node(j) => self.visit(j, half, v),
             }
         }
     }
@@ -300,32 +265,13 @@ mod tests {
         let eye = [8000.0, 8000.0, -5000.0];
         let cone = cone_towards(eye, [8000.0, 8000.0, 8000.0], 0.01);
         let mut st = Stats::default();
-        let z = clearance(&tree, &cone, Limits::NONE, &mut st);
+        let z = clearance(&tree, &cone, &mut st);
         // The front face is at z = 6000: depth 11000 from the eye, less the
         // voxel (256 units) the boundary layer starts in.
         assert!(z <= 11000.0 && z > 11000.0 - 300.0, "clearance {z}");
-        // A shallower search gives a bound no larger.
-        for d in 0..6 {
-            let lim = Limits {
-                max_depth: d,
-                ..Limits::NONE
-            };
-            let zd = clearance(&tree, &cone, lim, &mut st);
-            assert!(zd <= z, "depth {d}: {zd} > {z}");
-        }
         // A cone pointing away sees nothing.
         let away = cone_towards(eye, [8000.0, 8000.0, -9000.0], 0.01);
-        assert_eq!(clearance(&tree, &away, Limits::NONE, &mut st), f64::INFINITY);
-        // A footprint stop and a cap give no larger bounds.
-        for slope in [0.001, 0.01, 0.1] {
-            let lim = Limits { slope, ..Limits::NONE };
-            assert!(clearance(&tree, &cone, lim, &mut st) <= z);
-        }
-        let lim = Limits {
-            cap: 5000.0,
-            ..Limits::NONE
-        };
-        assert_eq!(clearance(&tree, &cone, lim, &mut st), 5000.0);
+        assert_eq!(clearance(&tree, &away, &mut st), f64::INFINITY);
         // Along the axis, distance = depth (less the margins).
         let d = cone.distance_at_depth(cone.axis(), 1000.0);
         assert!((d - 1000.0).abs() < 0.01);

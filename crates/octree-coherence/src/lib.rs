@@ -19,7 +19,7 @@ pub mod fork;
 pub mod locate;
 pub mod plan;
 
-pub use beam::{Cone, Limits, clearance};
+pub use beam::{Cone, clearance};
 pub use fork::{Restart, Trajectory, fork_depth, trace_between};
 pub use locate::Locator;
 pub use plan::{Step, area_plan, linear_plan};

@@ -21,9 +21,7 @@
 //!
 //! Not here: the trajectory machinery itself (`octree-coherence`).
 
-use octree_coherence::{
-    Cone, Limits, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between,
-};
+use octree_coherence::{Cone, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between};
 use octree_trace::{Stats, trace, trace_resume};
 
 use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut};
@@ -321,7 +319,7 @@ impl CoherentSchedule {
                 // The cone's search is work of the schedule: its nodes count.
                 let clear = cone.map(|k| {
                     let mut cs = Stats::default();
-                    let z = clearance(tree, &k, Limits::NONE, &mut cs);
+                    let z = clearance(tree, &k, &mut cs);
                     out.record_work(&cs);
                     (k, z)
                 });
