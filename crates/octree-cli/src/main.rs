@@ -56,8 +56,9 @@ enum Command {
     /// Describe a built .oct tree.
     #[command(
         long_about = "Print a tree's depth, form, node counts per kind, boundary voxels, bytes in \
-        memory per part (nodes and each channel; for a volume tree also its shell form), bytes on disk \
-        and the world <-> integer transform (integer = (world - offset) * scale)."
+        memory per part (nodes and each channel; for a volume tree also its shell form), bytes on disk, \
+        the world <-> integer transform (integer = (world - offset) * scale), and for a progressive file \
+        (`octree build --progressive`) the depth and bytes of each level."
     )]
     Info(InfoArgs),
     /// Trace rays from a file and print the first leaf each one hits.

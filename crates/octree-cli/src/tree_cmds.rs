@@ -116,6 +116,16 @@ struct Info {
     bytes_on_disk: u64,
     bytes_per_boundary_voxel: f64,
     frame: FrameJson,
+    /// A progressive file's levels: depth and bytes of each (absent for a
+    /// plain file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    levels: Option<Vec<LevelJson>>,
+}
+
+#[derive(Serialize)]
+struct LevelJson {
+    depth: u8,
+    bytes: u64,
 }
 
 fn load_tree(path: &std::path::Path) -> Result<Tree, CliError> {
@@ -159,6 +169,14 @@ pub fn info(a: &InfoArgs) -> Result<(), CliError> {
             scale: tree.frame().scale(),
             offset: tree.frame().offset(),
         },
+        levels: Tree::progressive_levels(&a.tree)?.map(|ls| {
+            ls.iter()
+                .map(|l| LevelJson {
+                    depth: l.depth,
+                    bytes: l.len,
+                })
+                .collect()
+        }),
     };
     let mut out = std::io::stdout().lock();
     if a.json {
@@ -207,6 +225,15 @@ fn print_info(out: &mut impl Write, i: &Info) -> std::io::Result<()> {
         "transform        integer = (world - offset) * scale; scale {}, offset ({}, {}, {})",
         i.frame.scale, i.frame.offset[0], i.frame.offset[1], i.frame.offset[2]
     )?;
+    if let Some(ls) = &i.levels {
+        let list: Vec<String> = ls.iter().map(|l| format!("{}: {}", l.depth, l.bytes)).collect();
+        writeln!(
+            out,
+            "progressive      {} levels (depth: bytes) {}",
+            ls.len(),
+            list.join(", ")
+        )?;
+    }
     Ok(())
 }
 

@@ -622,7 +622,9 @@ fn lod_max_depth_and_progressive_files() {
         serde_json::from_str(&info).unwrap(),
         serde_json::from_str(&plain_info).unwrap(),
     );
-    assert_eq!(a["leaves"], b["leaves"], "{info}");
+    assert_eq!(a["nodes"]["leaves"], b["nodes"]["leaves"], "{info}");
+    assert_eq!(a["levels"].as_array().map(|l| l.len()), Some(8), "{info}");
+    assert!(b.get("levels").is_none(), "{plain_info}");
 
     // --max-depth on a progressive file reads only a prefix, and more for
     // a deeper level; at the full depth it renders the same image.
