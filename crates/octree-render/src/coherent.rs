@@ -1,19 +1,20 @@
 //! The coherence schedules: the paper's linear and area schedules (with
 //! optional colour coherence) and, beyond the paper, the exact schedule.
 //!
-//! Each tile is one unit of work with its own trajectory store, so the image
-//! does not depend on the thread count. A tile's first and last rows and
-//! columns are references (tiles do not share pixels); tiles are
-//! `16 * spacing + 1` pixels square so that the reference grid fits them.
+//! Each tile is one unit of work with its own state, so the image does not
+//! depend on the thread count. For the paper's schedules a tile's first and
+//! last rows and columns are references (tiles do not share pixels); their
+//! tiles are `16 * spacing + 1` pixels square so that the reference grid
+//! fits them, the exact schedule's `16 * spacing`.
 //!
 //! - `linear` (paper 5.1): every row by `octree_coherence::linear_plan`.
 //! - `area` (paper 5.2): blocks by `octree_coherence::area_plan`.
-//! - `exact`: the area plan's references, then every other pixel of a
-//!   `spacing x spacing` block restarted at the fork node of the block's four
-//!   corner references and accepted only when its hit is nearer than the
-//!   cone clearance of the block outside that fork box
-//!   (`octree_coherence::clearance`); otherwise traced from the root. Equal
-//!   to full tracing by construction (`docs/COHERENCE.md`).
+//! - `exact`: no references. Per `spacing x spacing` block, the clearance of
+//!   the cone over its rays (`octree_coherence::clearance`); a block whose
+//!   cone meets nothing is a miss without rays; every other pixel resumes
+//!   its ray at its point just before the clearance
+//!   (`octree_coherence::Locator`, `octree_trace::trace_resume`). Equal to
+//!   full tracing by construction (`docs/COHERENCE.md`).
 //! - Colour coherence (paper 5.3): a pixel whose two sources are its direct
 //!   neighbours (`r = 2`) and whose colours differ by less than the
 //!   tolerance in every channel gets their mean, untraced. The test comes
