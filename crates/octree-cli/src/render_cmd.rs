@@ -75,14 +75,8 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
             a.colour_tolerance
         )));
     }
-    let coherent = |kind| {
-        let default = if kind == Coherence::Exact {
-            octree_render::EXACT_BLOCK
-        } else {
-            octree_render::PAPER_SPACING
-        };
-        CoherentSchedule::new(kind, a.spacing.unwrap_or(default), a.colour_tolerance)
-    };
+    let coherent =
+        |kind: Coherence| CoherentSchedule::new(kind, a.spacing.unwrap_or(kind.default_spacing()), a.colour_tolerance);
     let schedule: Box<dyn Schedule> = match a.schedule {
         ScheduleArg::Full => Box::new(FullSchedule),
         ScheduleArg::Linear => Box::new(coherent(Coherence::Linear)),

@@ -50,6 +50,17 @@ pub enum Coherence {
     Exact,
 }
 
+impl Coherence {
+    /// The spacing a schedule of this kind uses unless told otherwise: the
+    /// paper's for linear and area, [`EXACT_BLOCK`] for exact.
+    pub fn default_spacing(self) -> u32 {
+        match self {
+            Coherence::Linear | Coherence::Area => PAPER_SPACING,
+            Coherence::Exact => EXACT_BLOCK,
+        }
+    }
+}
+
 /// A coherence schedule with its spacing and colour tolerance.
 #[derive(Clone, Debug)]
 pub struct CoherentSchedule {
@@ -73,12 +84,7 @@ impl CoherentSchedule {
             Coherence::Exact => "exact",
         };
         let mut name = base.to_string();
-        let default = if kind == Coherence::Exact {
-            EXACT_BLOCK
-        } else {
-            PAPER_SPACING
-        };
-        if spacing != default {
+        if spacing != kind.default_spacing() {
             name = format!("{name}-{spacing}");
         }
         if colour_tolerance > 0 {

@@ -73,7 +73,7 @@ pub fn renderer(key: &str, spacing: u32, tolerance: u8) -> Renderer {
         // reference spacing): its default.
         "exact" => Renderer::Traced(Box::new(CoherentSchedule::new(
             Coherence::Exact,
-            octree_render::EXACT_BLOCK,
+            Coherence::Exact.default_spacing(),
             0,
         ))),
         "direct" => Renderer::Direct,

@@ -138,10 +138,12 @@ pub fn trace_lod(tree: &Tree, ray: &IndexRay, lod: &Lod, stats: &mut Stats) -> O
             };
             let m = ray.main();
             let (o, d) = (ray.origin()[m], ray.dir()[m]);
+            // One division per ray: the edges halve with depth.
+            let step = d / k;
             let mut stop = [0.0; 15];
             for (depth, s) in stop.iter_mut().enumerate() {
                 let edge = (octree_core::ROOT_EDGE >> depth) as f64;
-                *s = o + edge / k * d;
+                *s = o + edge * step;
             }
             let mut w = Walker {
                 tree,
