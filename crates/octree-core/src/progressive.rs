@@ -113,17 +113,13 @@ impl Tree {
     /// naming `path`.
     pub fn load_to_depth(path: &Path, depth: u8) -> Result<(Tree, u64), Error> {
         let at = |e: Error| e.with_path(path);
-        let mut f = fs::File::open(path).map_err(|e| at(Error::from(e)))?;
-        let file_len = f.metadata().map_err(|e| at(Error::from(e)))?.len();
-        let mut magic = [0u8; 8];
-        let got = read_up_to(&mut f, &mut magic).map_err(at)?;
-        if got < 8 || magic != PROGRESSIVE_MAGIC {
+        let (mut f, file_len, levels) = open_index(path)?;
+        let Some(levels) = levels else {
             drop(f);
             let t = Tree::load(path)?;
             let t = if depth < t.depth() { t.truncated(depth) } else { t };
             return Ok((t, file_len));
-        }
-        let levels = read_index(&mut f, file_len).map_err(at)?;
+        };
         let level = levels
             .iter()
             .rev()
@@ -133,13 +129,7 @@ impl Tree {
         f.seek(SeekFrom::Start(level.offset)).map_err(|e| at(Error::from(e)))?;
         let mut img = vec![0u8; level.len as usize];
         f.read_exact(&mut img).map_err(|e| at(Error::from(e)))?;
-        let t = Tree::from_bytes(&img).map_err(at)?;
-        if t.depth() != level.depth {
-            return Err(at(Error::corrupt(
-                format!("level {}", level.depth),
-                format!("holds a tree of depth {}", t.depth()),
-            )));
-        }
+        let t = read_level(&img, level).map_err(at)?;
         let index_len = (INDEX_HEADER + ENTRY * levels.len() + 4) as u64;
         Ok((t, index_len + level.len))
     }
@@ -150,15 +140,36 @@ impl Tree {
     /// # Errors
     /// As [`Tree::load_to_depth`].
     pub fn progressive_levels(path: &Path) -> Result<Option<Vec<Level>>, Error> {
-        let at = |e: Error| e.with_path(path);
-        let mut f = fs::File::open(path).map_err(|e| at(Error::from(e)))?;
-        let file_len = f.metadata().map_err(|e| at(Error::from(e)))?.len();
-        let mut magic = [0u8; 8];
-        if read_up_to(&mut f, &mut magic).map_err(at)? < 8 || magic != PROGRESSIVE_MAGIC {
-            return Ok(None);
-        }
-        read_index(&mut f, file_len).map(Some).map_err(at)
+        Ok(open_index(path)?.2)
     }
+}
+
+/// Open `path`, read its magic and, for a progressive file, its checked
+/// index: the file (positioned after what was read), its length, and the
+/// levels (`None` for any other file). Errors name `path`.
+fn open_index(path: &Path) -> Result<(fs::File, u64, Option<Vec<Level>>), Error> {
+    let at = |e: Error| e.with_path(path);
+    let mut f = fs::File::open(path).map_err(|e| at(Error::from(e)))?;
+    let file_len = f.metadata().map_err(|e| at(Error::from(e)))?.len();
+    let mut magic = [0u8; 8];
+    if read_up_to(&mut f, &mut magic).map_err(at)? < 8 || magic != PROGRESSIVE_MAGIC {
+        return Ok((f, file_len, None));
+    }
+    let levels = read_index(&mut f, file_len).map_err(at)?;
+    Ok((f, file_len, Some(levels)))
+}
+
+/// One level's image: a version-1 file (a nested container is not a
+/// level) whose tree has the index's depth.
+fn read_level(img: &[u8], level: Level) -> Result<Tree, Error> {
+    let t = crate::storage::decode(img)?;
+    if t.depth() != level.depth {
+        return Err(Error::corrupt(
+            format!("level {}", level.depth),
+            format!("holds a tree of depth {}", t.depth()),
+        ));
+    }
+    Ok(t)
 }
 
 /// Whether `bytes` start like a progressive file.
@@ -172,8 +183,7 @@ pub(crate) fn last_level(bytes: &[u8]) -> Result<Tree, Error> {
     cur.set_position(8);
     let levels = read_index(&mut cur, bytes.len() as u64)?;
     let l = levels[levels.len() - 1];
-    let img = &bytes[l.offset as usize..(l.offset + l.len) as usize];
-    Tree::from_bytes(img)
+    read_level(&bytes[l.offset as usize..(l.offset + l.len) as usize], l)
 }
 
 fn read_up_to(f: &mut impl Read, buf: &mut [u8]) -> Result<usize, Error> {
@@ -339,6 +349,32 @@ mod tests {
             fs::write(&p, &b).unwrap();
             assert!(Tree::load_to_depth(&p, 3).is_err(), "flip at {at}");
         }
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_level_must_be_a_version_1_image() {
+        let t = tree();
+        let inner = t.to_progressive_bytes(ColourFilter::Mean);
+        // A container of one level whose image is itself a container.
+        let mut out = Vec::new();
+        out.extend_from_slice(&PROGRESSIVE_MAGIC);
+        out.extend_from_slice(&PROGRESSIVE_VERSION.to_le_bytes());
+        out.extend_from_slice(&[1, 0, 0, 0]);
+        let mut e = [0u8; ENTRY];
+        e[0] = t.depth();
+        e[8..16].copy_from_slice(&(inner.len() as u64).to_le_bytes());
+        out.extend_from_slice(&e);
+        let crc = crc32(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out.extend_from_slice(&inner);
+        let err = Tree::from_bytes(&out).expect_err("a nested container is not a level");
+        assert!(matches!(err.kind(), ErrorKind::NotOct), "{err}");
+        let dir = std::env::temp_dir().join(format!("octant-progressive-nested-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("nested.oct");
+        fs::write(&p, &out).unwrap();
+        assert!(Tree::load_to_depth(&p, 2).is_err());
         fs::remove_dir_all(&dir).ok();
     }
 }

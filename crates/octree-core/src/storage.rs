@@ -686,7 +686,8 @@ fn sync_dir(dir: &Path) {
 // ---------------------------------------------------------------------------
 // Reading
 
-fn decode(bytes: &[u8]) -> Result<Tree, Error> {
+/// A version-1 image only (the progressive container's levels).
+pub(crate) fn decode(bytes: &[u8]) -> Result<Tree, Error> {
     let mut r = Reader::new(bytes);
     if bytes.len() < MAGIC.len() {
         return Err(if MAGIC.starts_with(bytes) {
