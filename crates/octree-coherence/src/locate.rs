@@ -119,9 +119,11 @@ impl<'a> Locator<'a> {
         // integer n is uncertain from depth 13 - trailing_zeros(n) on.
         let mut robust = MAX_DEPTH as usize;
         for &x in &p {
-            let n = x.round();
-            if (x - n).abs() <= margin {
-                let tz = (n as u32).trailing_zeros().min(MAX_DEPTH as u32 - 1) as usize;
+            // The nearest integer (x > 0, so truncation after adding a half;
+            // no libm call on the per-pixel path).
+            let n = (x + 0.5) as u32;
+            if (x - n as f64).abs() <= margin {
+                let tz = n.trailing_zeros().min(MAX_DEPTH as u32 - 1) as usize;
                 robust = robust.min(MAX_DEPTH as usize - 1 - tz);
             }
         }
