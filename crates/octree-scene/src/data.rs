@@ -16,8 +16,8 @@ use octree_sources::nifti::{ByteOrder, ElementType, RawLayout};
 
 use crate::error::{SceneError, SceneErrorKind};
 use crate::schema::{
-    ByteOrderDef, CityDef, ClipDef, CtPhantomDef, ElementDef, MoleculeDef, OceanDef, OceanField, SideDef, VolumeDef,
-    VolumeFile,
+    BlobsDef, ByteOrderDef, CityDef, ClipDef, CtPhantomDef, ElementDef, MoleculeDef, OceanDef, OceanField, SideDef,
+    VolumeDef, VolumeFile,
 };
 
 /// What loading a data source needs to know about its scene.
@@ -218,6 +218,16 @@ pub(crate) fn ct_phantom(d: &CtPhantomDef, field: &str, ctx: &Ctx<'_>) -> Result
         clip: aabb(&d.clip),
     };
     Ok(Box::new(isosurface(ctx, field, &grid, &opts, "<ct phantom>")?))
+}
+
+/// An isosurface of the blobs field.
+pub(crate) fn blobs(d: &BlobsDef, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Send>, SceneError> {
+    let grid = octree_sources::blobs::blobs(d.samples);
+    let opts = IsoOptions {
+        colour: d.colour,
+        ..IsoOptions::above(d.iso)
+    };
+    Ok(Box::new(isosurface(ctx, field, &grid, &opts, "<blobs>")?))
 }
 
 /// A city: terrain, texture and buildings from their own files.

@@ -37,9 +37,9 @@ use crate::data::Ctx;
 
 pub use error::{SceneError, SceneErrorKind};
 pub use schema::{
-    BoxDef, ByteOrderDef, CameraDef, ChannelsDef, CityDef, ClipDef, ColourDef, CsgDef, CtPhantomDef, ElementDef,
-    FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef, RawDef, RegionDef,
-    SceneDef, SideDef, Source, SphereDef, VolumeDef, VolumeFile,
+    BlobsDef, BoxDef, ByteOrderDef, CameraDef, ChannelsDef, CityDef, ClipDef, ColourDef, CsgDef, CtPhantomDef,
+    ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef, RawDef,
+    RegionDef, SceneDef, SideDef, Source, SphereDef, VolumeDef, VolumeFile,
 };
 
 /// A checked scene: a parsed [`SceneDef`] whose every value is usable, the
@@ -619,6 +619,13 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
             iso(d.iso, format!("{f}.iso"))?;
             clip(&d.clip, format!("{f}.clip"))
         }
+        Source::Blobs(d) => {
+            let f = format!("{field}.Blobs");
+            if !(3..=1024).contains(&d.samples) {
+                return bad(format!("{f}.samples"), format!("{} is outside 3..=1024", d.samples));
+            }
+            iso(d.iso, format!("{f}.iso"))
+        }
         Source::City(d) => {
             let f = format!("{field}.City");
             for (name, v) in [("terrain_depth", d.terrain_depth), ("building_depth", d.building_depth)] {
@@ -771,6 +778,7 @@ fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Se
         Source::Ocean(d) => data::ocean(d, &format!("{field}.Ocean"), ctx)?,
         Source::Volume(d) => data::volume(d, &format!("{field}.Volume"), ctx)?,
         Source::CtPhantom(d) => data::ct_phantom(d, &format!("{field}.CtPhantom"), ctx)?,
+        Source::Blobs(d) => data::blobs(d, &format!("{field}.Blobs"), ctx)?,
         Source::City(d) => data::city(d, &format!("{field}.City"), ctx)?,
         Source::Csg(_) => {
             return Err(SceneError::invalid(

@@ -83,6 +83,9 @@ pub enum Source {
     Volume(VolumeDef),
     /// An isosurface of the synthetic CT phantom (Hounsfield units).
     CtPhantom(CtPhantomDef),
+    /// The analytic blobs field of the peer benchmark, sampled on a grid
+    /// over world `[0, 1]^3` (`octree_sources::blobs`).
+    Blobs(BlobsDef),
     /// Terrain from a 16-bit heightmap with a texture, and buildings from
     /// GeoJSON footprints, each part at its own depth.
     City(CityDef),
@@ -270,6 +273,22 @@ pub struct CtPhantomDef {
     /// Keep only the part inside this world box; its faces become surface.
     #[serde(default)]
     pub clip: Option<ClipDef>,
+}
+
+/// `(samples: 512)`: the blobs field sampled at `(i, j, k) / samples` on
+/// world `[0, 1]^3`, solid where it exceeds `iso`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Blobs", deny_unknown_fields)]
+pub struct BlobsDef {
+    /// Samples per axis, 3..=1024.
+    #[serde(default = "default_blobs_samples")]
+    pub samples: usize,
+    /// The isovalue (the benchmark's is 0.4).
+    #[serde(default = "default_blobs_iso")]
+    pub iso: f64,
+    /// Colour of the surface.
+    #[serde(default = "default_colour")]
+    pub colour: [u8; 3],
 }
 
 /// `(terrain: "terrain.json", heightmap: "heightmap.png", texture: Some(..), buildings: Some(..), ...)`.
@@ -482,6 +501,12 @@ fn default_level_height() -> f64 {
 }
 fn default_spacing() -> [f64; 3] {
     [1.0; 3]
+}
+fn default_blobs_samples() -> usize {
+    512
+}
+fn default_blobs_iso() -> f64 {
+    octree_sources::blobs::BLOBS_ISO
 }
 fn default_ct_samples() -> usize {
     160

@@ -273,6 +273,9 @@ fn clip_box_makes_boundary_terms() {
     let clip = "\n    clip: Some((min: (-60, -60, -60), max: (60, 60, 60))),";
     let k = build(&parse_fixture_text(&scene_text(ct, clip)).unwrap()).kind_counts();
     assert!(k.boundary_term > 0, "{k:?}");
+    // The blobs field: a closed surface inside its grid, so no boundary terms.
+    let k = build(&parse_fixture_text(&scene_text("Blobs((samples: 24))", "")).unwrap()).kind_counts();
+    assert!(k.boundary_voxel > 0 && k.boundary_term == 0, "{k:?}");
     // A clip box that misses the source.
     let s = parse_fixture_text(&scene_text(
         ball,
@@ -348,6 +351,8 @@ fn bad_values_and_files_name_the_field() {
             "source.Volume.file.Raw.dims",
         ),
         ("CtPhantom((samples: 1, iso: 300))".to_string(), "source.CtPhantom.samples"),
+        ("Blobs((samples: 2))".to_string(), "source.Blobs.samples"),
+        ("Blobs((samples: 16, iso: NaN))".to_string(), "source.Blobs.iso"),
         (
             r#"City((terrain: "../data/city/terrain.json", heightmap: "../data/city/heightmap.png", building_depth: Some(9)))"#
                 .to_string(),
@@ -384,6 +389,11 @@ fn bad_values_and_files_name_the_field() {
             r#"Volume((file: Nifti("../data/1a28.pdb.gz"), iso: 4))"#.to_string(),
             "source.Volume.file.Nifti",
             "1a28.pdb.gz",
+        ),
+        (
+            "Blobs((samples: 16, iso: 9))".to_string(),
+            "source.Blobs.iso",
+            "data range",
         ),
         (
             "CtPhantom((samples: 8, iso: 2000))".to_string(),

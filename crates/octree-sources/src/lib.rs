@@ -9,6 +9,7 @@
 //!   min/max pyramid;
 //! - [`levitus`]: the Levitus (1982) ocean climatology from netCDF-3
 //!   (temperature, salinity, and sound speed by Mackenzie 1981);
+//! - [`blobs`]: the analytic blobs field of the peer benchmark;
 //! - [`nifti`]: NIfTI-1 (`.nii`, `.nii.gz`) and raw volumes; [`phantom`]: a
 //!   synthetic CT phantom in Hounsfield units;
 //! - [`pdb`]: molecules from PDB `ATOM`/`HETATM` records as unions of van der
@@ -30,6 +31,7 @@
 // Per-axis loops `for a in 0..3` index several arrays (min, max, centre) in step.
 #![allow(clippy::needless_range_loop)]
 
+pub mod blobs;
 pub mod city;
 pub mod error;
 pub mod field;
