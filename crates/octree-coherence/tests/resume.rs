@@ -4,17 +4,39 @@
 //! schedule's certificate gives), including points on split planes.
 
 use octree_coherence::Locator;
+use octree_core::CellBox;
 use octree_core::{Form, Tree};
 use octree_trace::testing::{SplitMix64, aimed_ray, hard_rays, random_ray, random_tree};
-use octree_trace::{IndexRay, Stats, trace, trace_resume};
+use octree_trace::{IndexRay, Stats, trace, trace_resume, trace_resume_with, trace_with};
 
 const MARGIN: f64 = 1e-3;
 
 /// Resume `ray` at several points before its first hit (anywhere along it for
 /// a miss); returns how many resumes were checked.
 fn check(tree: &Tree, ray: &IndexRay, rng: &mut SplitMix64) -> usize {
+    check_with(tree, ray, rng, None)
+}
+
+/// Whether the filtered test keeps a leaf: a hash of its cell, so that
+/// about half the leaves are rejected.
+fn kept(cell: CellBox, salt: u64) -> bool {
+    let mut h = salt ^ (cell.depth() as u64) << 60;
+    for x in cell.cell() {
+        h = (h ^ x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^= h >> 29;
+    }
+    h & 1 == 0
+}
+
+/// As [`check`], with the leaf filter [`kept`] of `salt` when given: the
+/// resumed walk with the filter equals the filtered trace from the root,
+/// resumed anywhere before the first *accepted* leaf.
+fn check_with(tree: &Tree, ray: &IndexRay, rng: &mut SplitMix64, salt: Option<u64>) -> usize {
     let mut st = Stats::default();
-    let full = trace(tree, ray, &mut st);
+    let full = match salt {
+        None => trace(tree, ray, &mut st),
+        Some(s) => trace_with(tree, ray, &mut |_, _, c| kept(c, s), &mut st),
+    };
     let (o, d) = (ray.origin(), ray.dir());
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     // Parameters to try: before the hit's entry (less a tick's worth), or
@@ -51,7 +73,10 @@ fn check(tree: &Tree, ray: &IndexRay, rng: &mut SplitMix64) -> usize {
             p[a] = ((p[a] / 256.0).round()) * 256.0;
         }
         let Some(at) = loc.resume_at(p, MARGIN) else { continue };
-        let got = trace_resume(tree, ray, &at, &mut st);
+        let got = match salt {
+            None => trace_resume(tree, ray, &at, &mut st),
+            Some(s) => trace_resume_with(tree, ray, &mut |_, _, c| kept(c, s), &at, &mut st),
+        };
         match (full, got) {
             (None, None) => {}
             (Some(a), Some(b)) => {
@@ -81,4 +106,21 @@ fn resume_equals_trace() {
         }
     }
     assert!(checked > 50_000, "only {checked} resumes checked");
+}
+
+#[test]
+fn filtered_resume_equals_filtered_trace() {
+    let mut rng = SplitMix64::new(20261218);
+    let mut checked = 0;
+    for seed in 0..24u64 {
+        let depth = [4u8, 7, 10, 14][seed as usize % 4];
+        let tree = random_tree(seed + 77, depth, 0.4, Form::Shell);
+        let mut rays = if seed % 6 == 0 { hard_rays(depth) } else { Vec::new() };
+        rays.extend((0..300).map(|k| random_ray(seed * 1000 + k, depth)));
+        rays.extend((0..300).map(|k| aimed_ray(seed * 1000 + k, &tree)));
+        for r in &rays {
+            checked += check_with(&tree, r, &mut rng, Some(seed));
+        }
+    }
+    assert!(checked > 20_000, "only {checked} resumes checked");
 }

@@ -15,17 +15,17 @@
 //! only when the ray was made from a unit world direction (as the
 //! renderer's are).
 //!
-//! A separate walker, not a hook in `walk`: `trace` stays exactly as it is
-//! (and as fast), and with `threshold <= 0` this walk takes the same steps
-//! and reports the same leaf as `trace` (tested ray by ray). It shares the
-//! per-box arithmetic (`Setup`, `child_seg`, the state bytes) with `trace`.
+//! A mode of the one walk (`walk::Mode`): it carries cells and stops at
+//! small nodes; `trace`'s mode carries nothing, so it stays as fast. With
+//! `threshold <= 0` this walk takes the same steps and reports the same
+//! leaf as `trace` (tested ray by ray).
 //!
 //! Not here: aggregates (`octree_core::lod`), shading (`octree-render`).
 
-use octree_core::{CellBox, Child, Node, NodeKind, Tree};
-use octree_tables::child_order;
+use octree_core::{CellBox, Child, MAX_DEPTH, NodeKind, Tree};
 
-use super::{ClipSeg, NO_CLIP, POPCOUNT, Seg, Setup, child_seg, entry_t};
+use super::walk::{Mode, Walker};
+use super::{Setup, entry_t};
 use crate::{Hit, IndexRay, Stats};
 
 /// The level-of-detail rule of one frame.
@@ -75,9 +75,8 @@ impl From<Hit> for LodHit {
     }
 }
 
-struct Walker<'a> {
-    tree: &'a Tree,
-    setup: &'static Setup,
+/// The walk's level-of-detail mode.
+struct Small {
     /// Whether any node can be small (a positive threshold).
     active: bool,
     /// The main axis and direction of travel.
@@ -85,25 +84,46 @@ struct Walker<'a> {
     positive: bool,
     /// Per depth: the main coordinate (integer units) beyond which a box's
     /// near main plane lies far enough for a box of that depth to be small.
-    stop: [f64; 15],
-    visited: u64,
+    stop: [f64; MAX_DEPTH as usize + 1],
     found: Option<(LodTarget, CellBox)>,
 }
 
-impl Walker<'_> {
+impl Mode for Small {
+    type Cell = CellBox;
+    #[inline(always)]
+    fn cell(cell: CellBox) -> CellBox {
+        cell
+    }
+    #[inline(always)]
+    fn child(cell: CellBox, c: u8) -> CellBox {
+        cell.child(c)
+    }
+
     /// Whether the walk stops at `cell` (a node with crossed children).
     #[inline]
-    fn small(&self, cell: CellBox) -> bool {
+    fn stop(&mut self, node: u32, cell: CellBox) -> bool {
         if !self.active {
             return false;
         }
         let o = cell.origin()[self.main] as f64;
         let s = self.stop[cell.depth() as usize];
-        if self.positive {
+        let small = if self.positive {
             o > s
         } else {
             (o + cell.edge() as f64) < s
+        };
+        if small {
+            self.found = Some((LodTarget::Node(node), cell));
         }
+        small
+    }
+
+    const TESTS_LEAVES: bool = true;
+    /// Every leaf is the hit; it is recorded.
+    #[inline]
+    fn accept(&mut self, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
+        self.found = Some((LodTarget::Leaf { leaf, kind }, cell));
+        true
     }
 }
 
@@ -140,28 +160,22 @@ pub fn trace_lod(tree: &Tree, ray: &IndexRay, lod: &Lod, stats: &mut Stats) -> O
             let (o, d) = (ray.origin()[m], ray.dir()[m]);
             // One division per ray: the edges halve with depth.
             let step = d / k;
-            let mut stop = [0.0; 15];
+            let mut stop = [0.0; MAX_DEPTH as usize + 1];
             for (depth, s) in stop.iter_mut().enumerate() {
                 let edge = (octree_core::ROOT_EDGE >> depth) as f64;
                 *s = o + edge * step;
             }
-            let mut w = Walker {
-                tree,
-                setup,
+            let mode = Small {
                 active: k > 0.0 && stop.iter().all(|s| s.is_finite()),
                 main: m,
                 positive: ray.positive(),
                 stop,
-                visited: 0,
                 found: None,
             };
-            if seg.wo == NO_CLIP {
-                enter(&mut w, 0, cell, &seg.seg, state);
-            } else {
-                walk_clip(&mut w, 0, cell, &seg, state);
-            }
+            let mut w = Walker::new(tree, setup, mode);
+            w.below(0, cell, &seg, state, 0);
             stats.nodes_visited += w.visited;
-            let (target, cell) = w.found?;
+            let (target, cell) = w.mode.found?;
             stats.leaves_tested += matches!(target, LodTarget::Leaf { .. }) as u64;
             Some(LodHit {
                 target,
@@ -170,80 +184,4 @@ pub fn trace_lod(tree: &Tree, ray: &IndexRay, lod: &Lod, stats: &mut Stats) -> O
             })
         }
     }
-}
-
-/// Count a visit to `node` and walk below it if the ray crosses a non-empty
-/// child (as `integer::enter`), stopping here if the node is small.
-#[inline(always)]
-fn enter(w: &mut Walker, node: u32, cell: CellBox, seg: &Seg, state: u8) -> bool {
-    w.visited += 1;
-    let n = w.tree.nodes()[node as usize];
-    let live = state & n.child_mask();
-    if live == 0 {
-        return false;
-    }
-    if w.small(cell) {
-        w.found = Some((LodTarget::Node(node), cell));
-        return true;
-    }
-    walk(w, n, cell, seg, live)
-}
-
-/// As `integer::walk` (the same child lists and arithmetic), carrying the
-/// cell; `live`: the crossed non-empty children.
-fn walk(w: &mut Walker, n: Node, cell: CellBox, seg: &Seg, live: u8) -> bool {
-    let mut list = w.setup.order[live as usize];
-    while list != 0 {
-        let c = (list & 7) as u8;
-        let h = ((list >> 3) & 7) as u8;
-        list >>= 8;
-        let bit = 1u8 << c;
-        if n.leaf_mask() & bit != 0 {
-            if let Child::Leaf { leaf, kind } = n.child(c) {
-                w.found = Some((LodTarget::Leaf { leaf, kind }, cell.child(c)));
-            }
-            return true;
-        }
-        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
-        let cs = child_seg(seg, h);
-        let st = w.setup.state_fast(&cs);
-        if enter(w, j, cell.child(c), &cs, st) {
-            return true;
-        }
-    }
-    false
-}
-
-/// As `integer::walk_clip`, carrying the cell and stopping at small nodes.
-fn walk_clip(w: &mut Walker, node: u32, cell: CellBox, seg: &ClipSeg, state: u8) -> bool {
-    w.visited += 1;
-    let n = &w.tree.nodes()[node as usize];
-    let crossed = state & n.child_mask();
-    if crossed != 0 && w.small(cell) {
-        w.found = Some((LodTarget::Node(node), cell));
-        return true;
-    }
-    let ord = child_order(crossed, w.setup.octant);
-    for &c in ord.children() {
-        let bit = 1u8 << c;
-        if n.leaf_mask() & bit != 0 {
-            if let Child::Leaf { leaf, kind } = n.child(c) {
-                w.found = Some((LodTarget::Leaf { leaf, kind }, cell.child(c)));
-            }
-            return true;
-        }
-        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
-        let cs = w.setup.child_seg_clip(seg, c);
-        let found = if cs.wo == NO_CLIP {
-            let st = w.setup.state_fast(&cs.seg);
-            st != 0 && enter(w, j, cell.child(c), &cs.seg, st)
-        } else {
-            let st = w.setup.state_direct(&cs);
-            st != 0 && walk_clip(w, j, cell.child(c), &cs, st)
-        };
-        if found {
-            return true;
-        }
-    }
-    false
 }
