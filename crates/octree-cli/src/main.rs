@@ -168,6 +168,12 @@ struct RenderArgs {
     /// progressive .oct file (`octree build --progressive`) only the levels up to D are read.
     #[arg(long, value_name = "D", value_parser = clap::value_parser!(u8).range(0..=14))]
     max_depth: Option<u8>,
+    /// Hit the voxels, not the surface: ignore the tree's sub-voxel surface planes
+    /// (`channels.surface`). By default a tree with that channel puts each hit on its leaf's plane and
+    /// passes leaves whose plane the ray misses; the traversal to the candidate leaves stays exact, the
+    /// plane test is f64. Without the channel this changes nothing.
+    #[arg(long)]
+    no_surface: bool,
 }
 
 /// Boolean operations for `octree csg`.

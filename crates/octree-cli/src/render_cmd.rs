@@ -92,6 +92,7 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         threads,
         want_depth: a.depth_out.is_some() || a.verify,
         want_ids: a.id_out.is_some() || a.verify,
+        surface: !a.no_surface,
     };
     let frame = if a.direct {
         render_direct(&loaded.tree, &loaded.camera, &loaded.shading, &opts)?

@@ -72,6 +72,7 @@ struct MemoryJson {
     normal: usize,
     colour: usize,
     diffuse: usize,
+    surface: usize,
     total: usize,
 }
 
@@ -82,6 +83,7 @@ impl From<octree_core::Memory> for MemoryJson {
             normal: m.normal,
             colour: m.colour,
             diffuse: m.diffuse,
+            surface: m.surface,
             total: m.total(),
         }
     }
@@ -92,6 +94,22 @@ struct ChannelsJson {
     normal: Option<String>,
     colour: Option<String>,
     diffuse: bool,
+    surface: Option<String>,
+    /// The surface planes' fit to the source's surface, in edges of each
+    /// leaf's cell (absent without the surface channel).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    surface_fit: Option<SurfaceFitJson>,
+}
+
+#[derive(Serialize)]
+struct SurfaceFitJson {
+    /// Leaves with a plane.
+    planes: u64,
+    /// Mean over those leaves of the largest distance of a sampled surface
+    /// point from the stored plane.
+    mean_error: f32,
+    /// The largest such distance.
+    max_error: f32,
 }
 
 #[derive(Serialize)]
@@ -156,6 +174,12 @@ pub fn info(a: &InfoArgs) -> Result<(), CliError> {
             normal: spec.normal.map(|n| format!("{n:?}")),
             colour: spec.colour.map(|c| format!("{c:?}")),
             diffuse: spec.diffuse,
+            surface: spec.surface.map(|s| format!("{s:?}")),
+            surface_fit: tree.channels().surface.as_ref().map(|s| SurfaceFitJson {
+                planes: s.fit.planes,
+                mean_error: s.fit.mean,
+                max_error: s.fit.max,
+            }),
         },
         memory: tree.memory().into(),
         shell_memory: (tree.form() == Form::Volume).then(|| tree.to_shell().memory().into()),
@@ -191,8 +215,8 @@ fn print_info(out: &mut impl Write, i: &Info) -> std::io::Result<()> {
     let mem = |out: &mut dyn Write, label: &str, m: &MemoryJson| {
         writeln!(
             out,
-            "{label:<17}{} total: nodes {}, normal {}, colour {}, diffuse {}",
-            m.total, m.nodes, m.normal, m.colour, m.diffuse
+            "{label:<17}{} total: nodes {}, normal {}, colour {}, diffuse {}, surface {}",
+            m.total, m.nodes, m.normal, m.colour, m.diffuse, m.surface
         )
     };
     writeln!(out, "file             {}", i.file)?;
@@ -211,6 +235,13 @@ fn print_info(out: &mut impl Write, i: &Info) -> std::io::Result<()> {
         i.channels.colour.as_deref().unwrap_or("none"),
         if i.channels.diffuse { "yes" } else { "no" }
     )?;
+    if let (Some(enc), Some(f)) = (&i.channels.surface, &i.channels.surface_fit) {
+        writeln!(
+            out,
+            "surface          {enc}: {} planes, fit error mean {:.4} max {:.4} cell edges",
+            f.planes, f.mean_error, f.max_error
+        )?;
+    }
     mem(out, "memory (bytes)", &i.memory)?;
     if let Some(s) = &i.shell_memory {
         mem(out, "as shell (bytes)", s)?;

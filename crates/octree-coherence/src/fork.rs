@@ -4,7 +4,8 @@
 //! `beam`).
 
 use octree_core::Tree;
-use octree_trace::{Hit, IndexRay, Path, Stats, trace_from, trace_path};
+use octree_trace::surface::Refine;
+use octree_trace::{Hit, IndexRay, Path, Stats, trace_from, trace_from_with, trace_path, trace_path_with};
 
 /// A ray's octree trajectory: its first hit and the branch from the root to
 /// it (empty for a miss or a root-leaf hit).
@@ -17,10 +18,14 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    /// Trace `ray` from the root.
-    pub fn trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Trajectory {
+    /// Trace `ray` from the root; with `surface`, hits on the tree's
+    /// surface planes (`octree_trace::surface`) where it has them.
+    pub fn trace(tree: &Tree, ray: &IndexRay, surface: bool, stats: &mut Stats) -> Trajectory {
         let mut t = Trajectory::default();
-        t.hit = trace_path(tree, ray, &mut t.path, stats);
+        t.hit = match surface.then(|| Refine::new(tree, ray)).flatten() {
+            None => trace_path(tree, ray, &mut t.path, stats),
+            Some(mut r) => trace_path_with(tree, ray, &mut r, &mut t.path, stats).map(|h| r.apply(h)),
+        };
         t
     }
 }
@@ -61,26 +66,31 @@ pub enum Restart {
 ///
 /// Not exact: a leaf outside the fork subtree may lie in front of the hit
 /// found inside it (HARD-CASES 23). `octree render --verify` measures it.
+/// With `surface`, hits are on the surface planes (as [`Trajectory::trace`]).
 pub fn trace_between(
     tree: &Tree,
     ray: &IndexRay,
     a: &Trajectory,
     b: &Trajectory,
+    surface: bool,
     out: &mut Trajectory,
     stats: &mut Stats,
 ) -> Restart {
     match fork_depth(a, b) {
         Some(d) if d > 0 => {
-            out.hit = trace_from(tree, ray, &a.path, d, &mut out.path, stats);
+            out.hit = match surface.then(|| Refine::new(tree, ray)).flatten() {
+                None => trace_from(tree, ray, &a.path, d, &mut out.path, stats),
+                Some(mut r) => trace_from_with(tree, ray, &mut r, &a.path, d, &mut out.path, stats).map(|h| r.apply(h)),
+            };
             if out.hit.is_some() {
                 Restart::Fork { depth: d as u8 }
             } else {
-                *out = Trajectory::trace(tree, ray, stats);
+                *out = Trajectory::trace(tree, ray, surface, stats);
                 Restart::Fallback { depth: d as u8 }
             }
         }
         _ => {
-            *out = Trajectory::trace(tree, ray, stats);
+            *out = Trajectory::trace(tree, ray, surface, stats);
             Restart::Root
         }
     }

@@ -27,6 +27,7 @@ fn opts(depth: u8, threads: usize) -> BuildOptions {
             normal: Some(NormalEncoding::Oct16),
             colour: Some(ColourEncoding::Rgb8),
             diffuse: false,
+            surface: None,
         },
         threads,
         ..BuildOptions::default()

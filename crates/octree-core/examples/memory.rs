@@ -59,6 +59,7 @@ fn one(depth: u8, form: Form, normal: NormalEncoding, colour: ColourEncoding, th
             normal: Some(normal),
             colour: Some(colour),
             diffuse: false,
+            surface: None,
         },
         threads,
         ..BuildOptions::default()

@@ -16,6 +16,7 @@ use crate::channel::{ChannelSpec, Channels, Colours, Normals};
 use crate::error::{Error, ErrorKind};
 use crate::frame::{Aabb, CellBox, Frame, MAX_DEPTH};
 use crate::node::{Masks, NodeKind};
+use crate::surface::{SurfaceFit, Surfaces};
 use crate::tree::{Form, Root, Tree};
 
 /// How a solid sees a closed cell box.
@@ -56,6 +57,14 @@ pub trait Solid: Sync {
     fn depth_limit(&self, _b: &Aabb) -> Option<u8> {
         None
     }
+    /// Append points of the solid's surface that lie in the closed box `b`
+    /// (a boundary leaf's cell), for fitting the surface channel's plane
+    /// (`crate::surface`); called only when a scene asks for that channel.
+    /// The points are where the surface crosses the `lines x lines` grid of
+    /// axis-aligned lines along each axis of `surface::sample_lines`. A
+    /// solid that appends nothing leaves the cell without a plane: its hit
+    /// stays the cell's entry.
+    fn surface_points(&self, _b: &Aabb, _lines: usize, _out: &mut Vec<[f64; 3]>) {}
 }
 
 /// What to build.
@@ -117,6 +126,11 @@ pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress
     if opts.threads == 0 {
         return Err(Error::new(ErrorKind::Options("threads must be at least 1".into())));
     }
+    if opts.channels.surface.is_some() && opts.channels.normal.is_none() {
+        return Err(Error::new(ErrorKind::Options(
+            "the surface channel needs the normal channel (its planes use the leaves' normals)".into(),
+        )));
+    }
     let frame = match opts.frame {
         Some(f) => f,
         None => Frame::fit(&solid.bounds(), opts.margin).ok_or_else(|| {
@@ -177,6 +191,10 @@ enum Res {
 struct LeafRec {
     normal: [f32; 3],
     colour: [u8; 3],
+    /// The surface plane's offset code (`surface::NO_PLANE` for none).
+    plane: u8,
+    /// The plane's fitting error, edges.
+    fit: f32,
     /// An interior voxel or term: no surface, so no colour of its own.
     interior: bool,
 }
@@ -239,12 +257,65 @@ impl Builder<'_> {
         if self.spec.normal.is_none() && self.spec.colour.is_none() {
             return LeafRec::default();
         }
-        let s = self.solid.surface(&self.frame.cell_to_world(&cell));
-        LeafRec {
+        let b = self.frame.cell_to_world(&cell);
+        let s = self.solid.surface(&b);
+        let mut rec = LeafRec {
             normal: s.normal,
             colour: s.colour,
-            interior: false,
+            ..LeafRec::default()
+        };
+        if let (Some(_), Some(enc)) = (self.spec.surface, self.spec.normal) {
+            self.fit_plane(&b, &mut rec, enc);
         }
+        rec
+    }
+
+    /// Fit the surface plane of the boundary leaf with world box `b`: the
+    /// normal from the source's surface points, stored as the leaf's normal,
+    /// then the offset for that normal as the channel will decode it.
+    fn fit_plane(&self, b: &Aabb, rec: &mut LeafRec, enc: crate::channel::NormalEncoding) {
+        use crate::surface::{encode_offset, fit_normal, fit_plane};
+        // A surface that only clips a corner of the cell may miss the coarse
+        // lines: then the fine ones (a cell without a plane is hit at its
+        // entry, which is what the channel is there to avoid).
+        let mut pts = Vec::new();
+        self.solid.surface_points(b, crate::surface::LINES, &mut pts);
+        if pts.len() < crate::surface::MIN_POINTS {
+            pts.clear();
+            self.solid.surface_points(b, crate::surface::FINE_LINES, &mut pts);
+        }
+        let hint = rec.normal.map(f64::from);
+        let centre = [0, 1, 2].map(|a| (b.min[a] + b.max[a]) / 2.0);
+        let edge = b.max[0] - b.min[0];
+        let n = fit_normal(&pts, hint, edge).unwrap_or_else(|| {
+            let l = (hint[0] * hint[0] + hint[1] * hint[1] + hint[2] * hint[2]).sqrt();
+            if l > 0.0 { hint.map(|c| c / l) } else { [0.0, 0.0, 1.0] }
+        });
+        let stored = Normals::encode(enc, &[n.map(|c| c as f32)]).get(0);
+        let nq = stored.map(f64::from);
+        let f = fit_plane(&pts, nq, centre, edge).unwrap_or_else(|| {
+            // No line met the surface: it clips a corner of the cell finer
+            // than the fine lines' spacing. The plane through the deepest
+            // corner along the normal leaves only that corner solid, so rays
+            // through the rest of the cell pass on to the cells that hold
+            // the surface; the surface lies within a line spacing of it.
+            let deepest = (0..8)
+                .map(|k| {
+                    (0..3)
+                        .map(|a| nq[a] * if (k >> a) & 1 == 1 { edge / 2.0 } else { -edge / 2.0 })
+                        .sum::<f64>()
+                })
+                .fold(f64::INFINITY, f64::min);
+            crate::surface::PlaneFit {
+                normal: nq,
+                offset: deepest / edge,
+                error: 1.0 / crate::surface::FINE_LINES as f64,
+            }
+        });
+        rec.normal = stored;
+        rec.plane = encode_offset(f.offset);
+        let back = crate::surface::decode_offset(rec.plane).unwrap_or(0.0);
+        rec.fit = (f.error + (back - f.offset).abs()) as f32;
     }
 
     /// Count progress for a cell that is finished at `depth`.
@@ -375,6 +446,8 @@ impl Builder<'_> {
         if let Some(n) = cell.root_face_normal() {
             let mut r = self.sample(cell);
             r.normal = n;
+            // The face on the scene box is the surface: the entry is the hit.
+            r.plane = crate::surface::NO_PLANE;
             return Some((NodeKind::BoundaryTerm, r));
         }
         if self.shell {
@@ -421,6 +494,9 @@ impl Builder<'_> {
         // copies of the records.
         let mut normals = self.spec.normal.map(|e| Normals::with_capacity(e, n));
         let mut colours: Vec<[u8; 3]> = Vec::with_capacity(if self.spec.colour.is_some() { n } else { 0 });
+        let mut planes: Vec<u8> = Vec::with_capacity(if self.spec.surface.is_some() { n } else { 0 });
+        let mut fit = SurfaceFit::default();
+        let mut fit_sum = 0.0f64;
         for level in leaf_levels {
             for r in &level {
                 if let Some(nm) = normals.as_mut() {
@@ -429,12 +505,26 @@ impl Builder<'_> {
                 if self.spec.colour.is_some() {
                     colours.push(if r.interior { fill } else { r.colour });
                 }
+                if self.spec.surface.is_some() {
+                    planes.push(r.plane);
+                    if r.plane != crate::surface::NO_PLANE {
+                        fit.planes += 1;
+                        fit.max = fit.max.max(r.fit);
+                        fit_sum += r.fit as f64;
+                    }
+                }
             }
         }
+        fit.mean = if fit.planes > 0 {
+            (fit_sum / fit.planes as f64) as f32
+        } else {
+            0.0
+        };
         let channels = Channels {
             normal: normals,
             colour: self.spec.colour.map(|e| Colours::encode(e, &colours)),
             diffuse: self.spec.diffuse.then(|| vec![0; n]),
+            surface: self.spec.surface.map(|_| Surfaces { offsets: planes, fit }),
         };
         drop(colours);
         Tree::from_bfs(form, self.depth, self.frame, root, &masks, channels)

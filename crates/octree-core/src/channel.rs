@@ -1,8 +1,11 @@
-//! Attribute channels of boundary leaves: normal, colour, precomputed diffuse.
+//! Attribute channels of boundary leaves: normal, colour, precomputed
+//! diffuse, and the sub-voxel surface plane (`surface`).
 //!
 //! Each channel is an array indexed by leaf index and exists only when a scene
 //! asks for it ("model only what a scene needs"). Not here: shading (see
 //! `octree-render`).
+
+pub use crate::surface::{SurfaceEncoding, Surfaces};
 
 /// How normals are stored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -46,6 +49,9 @@ pub struct ChannelSpec {
     /// A precomputed diffuse intensity per leaf (0..=255), filled by the
     /// renderer for fixed lights.
     pub diffuse: bool,
+    /// The surface's plane inside each boundary leaf (needs `normal`, whose
+    /// values become the planes' normals).
+    pub surface: Option<SurfaceEncoding>,
 }
 
 /// Stored normals.
@@ -212,6 +218,8 @@ pub struct Channels {
     pub colour: Option<Colours>,
     /// Precomputed diffuse intensity, 0..=255 per leaf.
     pub diffuse: Option<Vec<u8>>,
+    /// The surface planes (offsets along the normals).
+    pub surface: Option<Surfaces>,
 }
 
 impl Channels {
@@ -224,6 +232,7 @@ impl Channels {
                 Colours::Palette { .. } => ColourEncoding::Palette,
             }),
             diffuse: self.diffuse.is_some(),
+            surface: self.surface.as_ref().map(Surfaces::encoding),
         }
     }
 
@@ -231,6 +240,7 @@ impl Channels {
     /// increasing order), in that order. A palette keeps only the colours
     /// still used, re-encoded exactly as [`Colours::encode`] would encode the
     /// selected colours, so a selection equals a fresh build of those leaves.
+    /// The surface's fitting error is kept as it was (an upper bound).
     pub(crate) fn select(&self, keep: &[u32]) -> Channels {
         let pick = |i: &u32| *i as usize;
         Channels {
@@ -247,15 +257,20 @@ impl Channels {
                 }
             }),
             diffuse: self.diffuse.as_ref().map(|d| keep.iter().map(|i| d[pick(i)]).collect()),
+            surface: self.surface.as_ref().map(|s| Surfaces {
+                offsets: keep.iter().map(|i| s.offsets[pick(i)]).collect(),
+                fit: s.fit,
+            }),
         }
     }
 
-    /// Bytes held per channel: (normal, colour, diffuse).
-    pub fn bytes(&self) -> (usize, usize, usize) {
+    /// Bytes held per channel: (normal, colour, diffuse, surface).
+    pub fn bytes(&self) -> (usize, usize, usize, usize) {
         (
             self.normal.as_ref().map_or(0, Normals::bytes),
             self.colour.as_ref().map_or(0, Colours::bytes),
             self.diffuse.as_ref().map_or(0, Vec::len),
+            self.surface.as_ref().map_or(0, Surfaces::bytes),
         )
     }
 }

@@ -220,7 +220,14 @@ fn common_spec(a: ChannelSpec, b: ChannelSpec) -> Option<ChannelSpec> {
         (Some(x), Some(y)) if x != y => Some(ColourEncoding::Palette),
         (x, _) => x,
     };
-    Some(ChannelSpec { colour, ..a })
+    // A cut leaf's plane would be the input's, not the result's surface: the
+    // result has no surface channel (build the combination from its sources
+    // for one).
+    Some(ChannelSpec {
+        colour,
+        surface: None,
+        ..a
+    })
 }
 
 /// A normal as stored in the (common) normal encoding, so that a surviving
@@ -569,6 +576,7 @@ impl Combiner<'_> {
             normal,
             colour: self.spec.colour.map(|e| Colours::encode(e, &colours)),
             diffuse: self.spec.diffuse.then(|| vec![0; leaves.len()]),
+            surface: None,
         };
         Tree::from_bfs(Form::Volume, self.depth, *self.a.tree.frame(), root, &masks, channels)
     }

@@ -28,6 +28,7 @@ pub mod node;
 pub mod progressive;
 pub mod solid;
 pub mod storage;
+pub mod surface;
 pub mod tree;
 
 pub use build::{BuildOptions, Class, Progress, Solid, Surface, build};
@@ -39,4 +40,5 @@ pub use lod::{Aggregates, ColourFilter};
 pub use node::{Child, Masks, Node, NodeKind};
 pub use progressive::Level;
 pub use solid::{BoxSolid, Sphere, Union};
+pub use surface::{SurfaceEncoding, SurfaceFit, Surfaces};
 pub use tree::{Form, KindCounts, Memory, Root, Tree};

@@ -338,10 +338,23 @@ impl Tree {
                 })
                 .collect()
         });
+        // A node that becomes a leaf has no plane of its own (its cell's
+        // entry is the hit); leaves kept keep theirs.
+        let surface = ch.surface.as_ref().map(|sf| crate::channel::Surfaces {
+            offsets: picks
+                .iter()
+                .map(|p| match *p {
+                    Pick::Leaf(l) => sf.offsets[l as usize],
+                    Pick::Node(_) => crate::surface::NO_PLANE,
+                })
+                .collect(),
+            fit: sf.fit,
+        });
         let channels = crate::channel::Channels {
             normal,
             colour,
             diffuse,
+            surface,
         };
         Tree::from_bfs(self.form(), depth, *self.frame(), root, masks, channels)
             .expect("truncating a valid tree gives a valid tree")

@@ -281,6 +281,7 @@ mod tests {
                 normal: Some(NormalEncoding::Oct16),
                 colour: Some(ColourEncoding::Rgb8),
                 diffuse: false,
+                surface: None,
             },
             ..Default::default()
         };

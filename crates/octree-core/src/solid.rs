@@ -70,6 +70,10 @@ impl Solid for Sphere {
             colour: self.colour,
         }
     }
+
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        crate::surface::sphere_points(b, lines, self.centre, self.radius, |_| true, out);
+    }
 }
 
 /// An axis-aligned box solid with a constant colour.
@@ -114,6 +118,26 @@ impl Solid for BoxSolid {
         Surface {
             normal: best.1.map(|v| v as f32),
             colour: self.colour,
+        }
+    }
+
+    /// Where the sample lines cross the box's faces (within the faces).
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        let s = &self.aabb;
+        for (axis, st, en) in crate::surface::sample_lines(b.min, b.max, lines) {
+            let on_face = (0..3)
+                .filter(|&k| k != axis)
+                .all(|k| st[k] >= s.min[k] && st[k] <= s.max[k]);
+            if !on_face {
+                continue;
+            }
+            for x in [s.min[axis], s.max[axis]] {
+                if x >= st[axis] && x <= en[axis] {
+                    let mut p = st;
+                    p[axis] = x;
+                    out.push(p);
+                }
+            }
         }
     }
 }
@@ -171,6 +195,31 @@ impl Solid for Union {
             }
         }
         first_boundary.unwrap_or(&self.members[0]).surface(b)
+    }
+
+    /// The members' points that lie in no other member's interior (told by
+    /// classifying a tiny box around the point).
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        let live: Vec<usize> = (0..self.members.len())
+            .filter(|&i| self.members[i].classify(b) == Class::Boundary)
+            .collect();
+        let eps = 1e-9 * (b.max[0] - b.min[0]);
+        let mut mine = Vec::new();
+        for &i in &live {
+            mine.clear();
+            self.members[i].surface_points(b, lines, &mut mine);
+            for &p in &mine {
+                let tiny = Aabb::new(p.map(|c| c - eps), p.map(|c| c + eps));
+                if !self
+                    .members
+                    .iter()
+                    .enumerate()
+                    .any(|(j, m)| j != i && m.classify(&tiny) == Class::Inside)
+                {
+                    out.push(p);
+                }
+            }
+        }
     }
 
     fn depth_limit(&self, b: &Aabb) -> Option<u8> {

@@ -31,6 +31,7 @@ use crate::error::{Error, ErrorKind};
 use crate::frame::{Frame, MAX_DEPTH};
 use crate::lod::{Aggregates, ColourFilter};
 use crate::node::{Masks, NodeKind};
+use crate::surface::{SurfaceEncoding, SurfaceFit, Surfaces};
 use crate::tree::{Form, Root, Tree};
 
 /// The first eight bytes of every `.oct` file.
@@ -88,6 +89,10 @@ const NORMAL_OCT16: u8 = 3;
 const COLOUR_NONE: u8 = 0;
 const COLOUR_RGB8: u8 = 1;
 const COLOUR_PALETTE: u8 = 2;
+const SURFACE_NONE: u8 = 0;
+const SURFACE_PLANE8: u8 = 1;
+/// Bytes of the surface fit before the offsets: mean, max (`f32`), planes (`u64`).
+const SURFACE_FIT_LEN: usize = 16;
 
 /// The most colours in a palette.
 const MAX_PALETTE: u16 = 256;
@@ -107,6 +112,9 @@ enum SectionId {
     Palette,
     Colours,
     Diffuse,
+    /// The surface planes: the fit (mean and max error as `f32`, planes as
+    /// `u64`), then one offset code per leaf.
+    Surface,
     /// Optional, always last: per-node aggregates (`lod`). Its presence is
     /// told by the section count alone, so files without it read as before.
     Aggregates,
@@ -121,6 +129,7 @@ impl SectionId {
             SectionId::Palette => *b"PALT",
             SectionId::Colours => *b"COLR",
             SectionId::Diffuse => *b"DIFF",
+            SectionId::Surface => *b"SURF",
             SectionId::Aggregates => *b"AGGR",
         }
     }
@@ -133,6 +142,7 @@ impl SectionId {
             SectionId::Palette => "PALT (palette)",
             SectionId::Colours => "COLR (colours)",
             SectionId::Diffuse => "DIFF (diffuse)",
+            SectionId::Surface => "SURF (surface planes)",
             SectionId::Aggregates => "AGGR (node aggregates)",
         }
     }
@@ -152,6 +162,7 @@ struct Layout {
     normal: Option<NormalEncoding>,
     colour: Option<ColourEncoding>,
     diffuse: bool,
+    surface: Option<SurfaceEncoding>,
     palette_len: u16,
     scale: f64,
     offset: [f64; 3],
@@ -173,6 +184,7 @@ impl Layout {
             normal: spec.normal,
             colour: spec.colour,
             diffuse: spec.diffuse,
+            surface: spec.surface,
             palette_len,
             scale: tree.frame().scale(),
             offset: tree.frame().offset(),
@@ -199,6 +211,9 @@ impl Layout {
         }
         if self.diffuse {
             s.push((SectionId::Diffuse, n));
+        }
+        if self.surface.is_some() {
+            s.push((SectionId::Surface, SURFACE_FIT_LEN as u64 + n));
         }
         s
     }
@@ -243,7 +258,11 @@ impl Layout {
         h.push(self.diffuse as u8);
         h.push(n_sections);
         h.extend_from_slice(&self.palette_len.to_le_bytes());
-        h.extend_from_slice(&0u16.to_le_bytes());
+        h.push(match self.surface {
+            None => SURFACE_NONE,
+            Some(SurfaceEncoding::Plane8) => SURFACE_PLANE8,
+        });
+        h.push(0);
         h.extend_from_slice(&self.scale.to_le_bytes());
         for o in self.offset {
             h.extend_from_slice(&o.to_le_bytes());
@@ -313,11 +332,22 @@ impl Layout {
         };
         let n_sections = r.u8("section count")?;
         let palette_len = r.u16("palette length")?;
-        let reserved = r.u16("reserved")?;
+        let surface = match r.u8("surface encoding")? {
+            SURFACE_NONE => None,
+            SURFACE_PLANE8 => Some(SurfaceEncoding::Plane8),
+            v => return Err(Error::corrupt("surface encoding", format!("unknown code {v}"))),
+        };
+        if surface.is_some() && normal.is_none() {
+            return Err(Error::corrupt(
+                "surface encoding",
+                "a surface channel without the normal channel its planes use",
+            ));
+        }
+        let reserved = r.u8("reserved")?;
         if reserved != 0 {
             return Err(Error::corrupt(
                 "reserved",
-                format!("{reserved:#06x} where 0 is required"),
+                format!("{reserved:#04x} where 0 is required"),
             ));
         }
         let scale = r.f64("frame scale")?;
@@ -332,6 +362,7 @@ impl Layout {
             normal,
             colour,
             diffuse,
+            surface,
             palette_len,
             scale,
             offset,
@@ -490,6 +521,14 @@ fn encode(tree: &Tree, level: i32) -> Vec<u8> {
     }
     if let Some(d) = &ch.diffuse {
         payloads.push((SectionId::Diffuse, delta_planes(&order.apply(d).map_into())));
+    }
+    if let Some(sf) = &ch.surface {
+        let mut p = Vec::with_capacity(SURFACE_FIT_LEN + sf.offsets.len());
+        p.extend_from_slice(&sf.fit.mean.to_le_bytes());
+        p.extend_from_slice(&sf.fit.max.to_le_bytes());
+        p.extend_from_slice(&sf.fit.planes.to_le_bytes());
+        p.extend_from_slice(&delta_planes(&order.apply(&sf.offsets).map_into()));
+        payloads.push((SectionId::Surface, p));
     }
     debug_assert_eq!(
         payloads.iter().map(|(id, p)| (*id, p.len() as u64)).collect::<Vec<_>>(),
@@ -782,6 +821,32 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Tree, Error> {
     }
     if layout.diffuse {
         channels.diffuse = Some(order.unapply(&undelta_planes::<1>(&next())).map_from());
+    }
+    if layout.surface.is_some() {
+        let p = next();
+        if p.len() < SURFACE_FIT_LEN {
+            return Err(Error::corrupt("surface fit", format!("{} bytes", p.len())));
+        }
+        let (fit, codes) = p.split_at(SURFACE_FIT_LEN);
+        let f32_at = |i: usize| f32::from_le_bytes([fit[i], fit[i + 1], fit[i + 2], fit[i + 3]]);
+        let fit = SurfaceFit {
+            mean: f32_at(0),
+            max: f32_at(4),
+            planes: u64::from_le_bytes(fit[8..16].try_into().expect("16 fit bytes")),
+        };
+        if !(fit.mean.is_finite() && fit.max.is_finite() && fit.mean >= 0.0 && fit.max >= fit.mean)
+            || fit.planes > layout.n_leaves
+        {
+            return Err(Error::corrupt(
+                "surface fit",
+                format!(
+                    "mean {} max {} over {} planes is not a fit",
+                    fit.mean, fit.max, fit.planes
+                ),
+            ));
+        }
+        let offsets = order.unapply(&undelta_planes::<1>(codes)).map_from();
+        channels.surface = Some(Surfaces { offsets, fit });
     }
     let frame = Frame::new(layout.scale, layout.offset).ok_or_else(|| {
         Error::corrupt(
@@ -1293,6 +1358,7 @@ mod tests {
             normal: None,
             colour: None,
             diffuse: false,
+            surface: None,
             palette_len: 0,
             scale: 1.0,
             offset: [0.0; 3],

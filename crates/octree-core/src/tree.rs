@@ -109,12 +109,14 @@ pub struct Memory {
     pub colour: usize,
     /// The diffuse channel.
     pub diffuse: usize,
+    /// The surface channel.
+    pub surface: usize,
 }
 
 impl Memory {
     /// Sum of all parts.
     pub fn total(&self) -> usize {
-        self.nodes + self.normal + self.colour + self.diffuse
+        self.nodes + self.normal + self.colour + self.diffuse + self.surface
     }
 }
 
@@ -304,6 +306,31 @@ impl Tree {
         Ok(())
     }
 
+    /// Replace the surface channel (one offset per leaf; needs the normal
+    /// channel, whose normals the planes use).
+    ///
+    /// # Errors
+    /// `ErrorKind::Invalid` if the length is not the number of leaves or the
+    /// tree has no normal channel.
+    pub fn set_surface(&mut self, surface: Option<crate::Surfaces>) -> Result<(), Error> {
+        if let Some(s) = &surface {
+            if s.len() != self.n_leaves as usize {
+                return Err(Error::new(ErrorKind::Invalid(format!(
+                    "surface channel has {} entries for {} leaves",
+                    s.len(),
+                    self.n_leaves
+                ))));
+            }
+            if self.channels.normal.is_none() {
+                return Err(Error::new(ErrorKind::Invalid(
+                    "a surface channel without the normal channel its planes use".into(),
+                )));
+            }
+        }
+        self.channels.surface = surface;
+        Ok(())
+    }
+
     /// The masks of every node in breadth-first order (what storage writes).
     pub fn masks(&self) -> Vec<Masks> {
         self.nodes.iter().map(Node::masks).collect()
@@ -361,12 +388,13 @@ impl Tree {
 
     /// Bytes in memory per part.
     pub fn memory(&self) -> Memory {
-        let (normal, colour, diffuse) = self.channels.bytes();
+        let (normal, colour, diffuse, surface) = self.channels.bytes();
         Memory {
             nodes: self.nodes.len() * std::mem::size_of::<Node>(),
             normal,
             colour,
             diffuse,
+            surface,
         }
     }
 
@@ -480,6 +508,14 @@ fn check_channels(ch: &Channels, n_leaves: u32) -> Result<(), Error> {
         && d.len() != n
     {
         return bad(format!("diffuse channel has {} entries for {n} leaves", d.len()));
+    }
+    if let Some(sf) = &ch.surface {
+        if sf.len() != n {
+            return bad(format!("surface channel has {} entries for {n} leaves", sf.len()));
+        }
+        if ch.normal.is_none() {
+            return bad("a surface channel without the normal channel its planes use".to_string());
+        }
     }
     Ok(())
 }

@@ -420,6 +420,7 @@ fn all_channels(normal: NormalEncoding, colour: ColourEncoding) -> ChannelSpec {
         normal: Some(normal),
         colour: Some(colour),
         diffuse: true,
+        surface: None,
     }
 }
 
@@ -735,6 +736,7 @@ fn specs() -> [ChannelSpec; 4] {
             normal: Some(NormalEncoding::Oct32),
             colour: None,
             diffuse: false,
+            surface: None,
         },
     ]
 }
@@ -910,6 +912,7 @@ fn only_requested_channels_exist() {
                         normal,
                         colour,
                         diffuse,
+                        surface: None,
                     };
                     let t = build_with(
                         &s,
@@ -969,6 +972,7 @@ fn palette_falls_back_to_rgb_past_256_colours() {
             normal: None,
             colour: Some(colour),
             diffuse: false,
+            surface: None,
         },
         ..opts(6, Form::Shell, Some(Frame::UNIT))
     };
@@ -1031,6 +1035,7 @@ fn encoded_normals_within_stated_error() {
                 normal: Some(normal),
                 colour: None,
                 diffuse: false,
+                surface: None,
             },
             ..opts(6, Form::Shell, Some(Frame::UNIT))
         };
@@ -1088,6 +1093,7 @@ fn base_channels(n: usize) -> Channels {
         normal: Some(Normals::F32x3(vec![[0.0, 0.0, 1.0]; n])),
         colour: Some(Colours::Rgb8(vec![RED; n])),
         diffuse: Some(vec![0; n]),
+        surface: None,
     }
 }
 

@@ -365,6 +365,7 @@ fn f32_rgb() -> ChannelSpec {
         normal: Some(NormalEncoding::F32x3),
         colour: Some(ColourEncoding::Rgb8),
         diffuse: false,
+        surface: None,
     }
 }
 
@@ -511,6 +512,7 @@ fn a_with_itself_in_every_encoding() {
                     normal,
                     colour,
                     diffuse,
+                    surface: None,
                 };
                 let a = s.tree(spec);
                 assert_eq!(combine(&a, &a, Op::Union).unwrap(), a, "{spec:?}");

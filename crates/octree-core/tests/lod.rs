@@ -44,6 +44,7 @@ fn tree(form: Form, depth: u8, normal: NormalEncoding, colour: ColourEncoding) -
             normal: Some(normal),
             colour: Some(colour),
             diffuse: false,
+            surface: None,
         },
         // An off-centre frame so the scene box cuts the sphere: boundary
         // terms appear.

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use octree_core::storage::{FORMAT_VERSION, HEADER_LEN, MAGIC, MAX_DECODED_BYTES, SECTION_HEADER_LEN, crc32};
 use octree_core::{
     Aabb, BuildOptions, ChannelSpec, Channels, Class, ColourEncoding, Colours, Error, ErrorKind, Form, Frame,
-    NormalEncoding, Normals, Root, Solid, Sphere, Surface, Tree, build,
+    NormalEncoding, Normals, Root, Solid, Sphere, Surface, SurfaceEncoding, SurfaceFit, Surfaces, Tree, build,
 };
 
 // Header offsets from docs/FORMAT.md.
@@ -75,6 +75,7 @@ fn rich(depth: u8, form: Form) -> Tree {
         normal: Some(NormalEncoding::Oct32),
         colour: Some(ColourEncoding::Palette),
         diffuse: true,
+        surface: None,
     };
     sphere(depth, form, spec, -0.05)
 }
@@ -209,6 +210,8 @@ fn round_trip_every_form_and_channel_layout() {
                         normal,
                         colour,
                         diffuse,
+                        // The surface planes with every normal encoding.
+                        surface: (normal.is_some() && diffuse).then_some(SurfaceEncoding::Plane8),
                     };
                     let t = sphere(4, form, spec, -0.05);
                     assert!(t.n_leaves() > 100);
@@ -246,6 +249,7 @@ fn round_trip_keeps_every_bit() {
         normal: Some(Normals::F32x3(normals)),
         colour: Some(Colours::Rgb8(vec![[1, 2, 3], [4, 5, 6], [7, 8, 9]])),
         diffuse: Some(vec![0, 255, 128]),
+        surface: None,
     };
     let t = Tree::from_bfs(Form::Volume, depth, frame, Root::Node, &masks, ch).unwrap();
     let b = check(&t);
@@ -267,6 +271,14 @@ fn round_trip_empty_and_root_leaf_trees() {
             index: vec![0; n],
         }),
         diffuse: Some(vec![200; n]),
+        surface: Some(Surfaces {
+            offsets: vec![100; n],
+            fit: SurfaceFit {
+                mean: 0.01,
+                max: 0.02,
+                planes: n as u64,
+            },
+        }),
     };
     for (form, depth, root, n) in [
         (Form::Shell, 0, Root::Empty, 0),
@@ -278,7 +290,8 @@ fn round_trip_empty_and_root_leaf_trees() {
         for channels in [Channels::default(), all(n)] {
             let t = Tree::from_bfs(form, depth, frame, root, &[], channels).unwrap();
             let b = check(&t);
-            assert!(b.len() < 300, "{} bytes for a tree without nodes", b.len());
+            // Header, six sections of at most a few dozen bytes each.
+            assert!(b.len() < 340, "{} bytes for a tree without nodes", b.len());
         }
     }
     // A built tree of a solid outside its frame is empty too.
@@ -560,6 +573,7 @@ fn bytes_are_deterministic_and_compact() {
             normal: Some(NormalEncoding::Oct16),
             colour: Some(ColourEncoding::Rgb8),
             diffuse: false,
+            surface: None,
         },
         0.01,
     );

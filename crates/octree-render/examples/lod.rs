@@ -27,6 +27,7 @@ fn main() {
         normal: Some(NormalEncoding::Oct16),
         colour: Some(ColourEncoding::Rgb8),
         diffuse: false,
+        surface: None,
     };
     let opts = BuildOptions {
         depth,
@@ -39,6 +40,7 @@ fn main() {
         threads,
         want_depth: true,
         want_ids: true,
+        surface: false,
     };
     println!("{w}x{h}, build depth {depth}, {threads} render thread(s), fastest of {reps}");
     println!();

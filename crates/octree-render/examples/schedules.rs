@@ -40,6 +40,7 @@ fn main() {
         normal: Some(NormalEncoding::Oct16),
         colour: Some(ColourEncoding::Rgb8),
         diffuse: false,
+        surface: None,
     };
     let opts = BuildOptions {
         depth: depth as u8,
@@ -54,6 +55,7 @@ fn main() {
         threads: threads as usize,
         want_depth: true,
         want_ids: true,
+        surface: false,
     };
     let sh = Shading::default();
     let full = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();

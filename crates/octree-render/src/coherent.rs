@@ -23,7 +23,7 @@
 //! Not here: the trajectory machinery itself (`octree-coherence`).
 
 use octree_coherence::{Cone, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between};
-use octree_trace::{Stats, trace, trace_resume};
+use octree_trace::Stats;
 
 use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut};
 
@@ -202,7 +202,7 @@ impl CoherentSchedule {
         let mut stats = Stats::default();
         let i = st.idx(px, py);
         st.traj[i] = match &ray.index {
-            Some(r) => Trajectory::trace(ctx.tree(), r, &mut stats),
+            Some(r) => Trajectory::trace(ctx.tree(), r, ctx.surface(), &mut stats),
             None => Trajectory::default(),
         };
         st.done[i] = true;
@@ -262,7 +262,15 @@ impl CoherentSchedule {
             return;
         };
         let mut t = Trajectory::default();
-        let how = match trace_between(ctx.tree(), &r, &st.traj[a], &st.traj[b], &mut t, &mut stats) {
+        let how = match trace_between(
+            ctx.tree(),
+            &r,
+            &st.traj[a],
+            &st.traj[b],
+            ctx.surface(),
+            &mut t,
+            &mut stats,
+        ) {
             Restart::Root => Provenance::Traced,
             Restart::Fork { depth } => {
                 out.record_fork_depth(depth as usize);
@@ -346,7 +354,7 @@ impl CoherentSchedule {
                         let mut stats = Stats::default();
                         let (Some(r), Some((cone, z))) = (ray.index, clear) else {
                             // No cone (degenerate corners) or no integer ray.
-                            let hit = ray.index.as_ref().and_then(|r| trace(tree, r, &mut stats));
+                            let hit = ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut stats));
                             out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
                             continue;
                         };
@@ -358,10 +366,10 @@ impl CoherentSchedule {
                         let (hit, how) = match loc.resume_at(p, margin) {
                             Some(at) => {
                                 out.record_fork_depth(at.nodes.len() - 1);
-                                (trace_resume(tree, &r, &at, &mut stats), Provenance::Restarted)
+                                (ctx.resume_ray(&r, &at, &mut stats), Provenance::Restarted)
                             }
                             // P outside the cube (or a tree of one leaf).
-                            None => (trace(tree, &r, &mut stats), Provenance::Traced),
+                            None => (ctx.trace_ray(&r, &mut stats), Provenance::Traced),
                         };
                         out.put(ctx, px, py, &PixelResult { ray, hit, stats }, how);
                     }

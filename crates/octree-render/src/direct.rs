@@ -299,6 +299,7 @@ mod tests {
                 normal: Some(NormalEncoding::Oct16),
                 colour: Some(ColourEncoding::Rgb8),
                 diffuse: false,
+                surface: None,
             },
             ..BuildOptions::default()
         };
@@ -309,6 +310,7 @@ mod tests {
             threads: 1,
             want_depth: false,
             want_ids: true,
+            surface: false,
         };
         let rc = render(&tree, &cam, &shading, &FullSchedule, &ro).unwrap();
         let dr = render_direct(&tree, &cam, &shading, &ro).unwrap();

@@ -13,9 +13,16 @@
 //! because the image is cut into a fixed grid of tiles and each tile's work
 //! depends only on that tile.
 //!
+//! Sub-voxel hits: with `RenderOptions::surface` and a tree that carries the
+//! surface channel, every schedule traces through
+//! [`schedule::FrameContext::trace_ray`], which hands the traversal
+//! `octree_trace::surface::Refine` as its leaf filter, so hits lie on the
+//! stored planes and the exact schedule still equals full tracing.
+//!
 //! What this crate must never do: change a traversal's result (every hit it
-//! shades comes from `octree_trace`), load scene files (that is
-//! `octree-scene`), or print: it returns values and errors, callers report.
+//! shades comes from `octree_trace`, refined or not by `octree_trace`'s own
+//! surface test), load scene files (that is `octree-scene`), or print: it
+//! returns values and errors, callers report.
 #![forbid(unsafe_code)]
 
 pub mod camera;

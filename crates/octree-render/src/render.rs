@@ -30,6 +30,10 @@ pub struct RenderOptions {
     pub want_depth: bool,
     /// Keep the per-pixel hit leaf id.
     pub want_ids: bool,
+    /// Put hits on the tree's sub-voxel surface planes when it has them
+    /// (`FrameContext::with_surface`); off, frames are as without the
+    /// channel, bit for bit.
+    pub surface: bool,
 }
 
 impl RenderOptions {
@@ -194,7 +198,7 @@ pub fn render_with_progress(
         .num_threads(threads)
         .build()
         .map_err(|e| RenderError::new(RenderErrorKind::Options(format!("cannot start {threads} threads: {e}"))))?;
-    let ctx = FrameContext::new(tree, camera, shading);
+    let ctx = FrameContext::new(tree, camera, shading).with_surface(opts.surface);
     let (w, h) = (camera.width(), camera.height());
     let tiles = Tile::grid(w, h, schedule.tile_size());
     let total = tiles.len() as u64;
@@ -288,6 +292,7 @@ mod tests {
                 normal: Some(NormalEncoding::Oct16),
                 colour: Some(ColourEncoding::Rgb8),
                 diffuse: false,
+                surface: None,
             },
             ..BuildOptions::default()
         };
@@ -306,6 +311,7 @@ mod tests {
                     threads,
                     want_depth: true,
                     want_ids: true,
+                    surface: false,
                 };
                 render(&tree, &cam, &shading, &FullSchedule, &opts).unwrap()
             })

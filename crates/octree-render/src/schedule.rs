@@ -21,7 +21,8 @@
 //! Not here: threads and timing (see `render`), shading rules (see `shade`).
 
 use octree_core::{ROOT_EDGE, Tree};
-use octree_trace::{Hit, IndexRay, Stats, WorldRay};
+use octree_trace::surface::Refine;
+use octree_trace::{Hit, IndexRay, Resume, Stats, WorldRay};
 
 use crate::camera::Camera;
 use crate::math::slab_entry;
@@ -326,12 +327,61 @@ pub struct FrameContext<'a> {
     tree: &'a Tree,
     camera: &'a Camera,
     shading: &'a Shading,
+    surface: bool,
 }
 
 impl<'a> FrameContext<'a> {
     /// A context. The shading must have passed [`Shading::check`] for `tree`.
     pub fn new(tree: &'a Tree, camera: &'a Camera, shading: &'a Shading) -> FrameContext<'a> {
-        FrameContext { tree, camera, shading }
+        FrameContext {
+            tree,
+            camera,
+            shading,
+            surface: false,
+        }
+    }
+
+    /// With `on`, hits lie on the tree's surface planes where it has a
+    /// surface channel (`octree_trace::surface`): a leaf whose plane the ray
+    /// misses inside the cell is passed, and a hit's `t` is the plane's.
+    /// Without the channel this changes nothing.
+    pub fn with_surface(mut self, on: bool) -> FrameContext<'a> {
+        self.surface = on && self.tree.channels().surface.is_some();
+        self
+    }
+
+    /// Whether hits are refined on surface planes.
+    pub fn surface(&self) -> bool {
+        self.surface
+    }
+
+    /// The first hit of `ray` from the root, on the surface planes when
+    /// [`FrameContext::surface`]. Every schedule traces through this (or
+    /// [`FrameContext::resume_ray`]), so every schedule refines alike.
+    #[inline]
+    pub fn trace_ray(&self, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
+        match self.refine(ray) {
+            None => octree_trace::trace(self.tree, ray, stats),
+            Some(mut r) => octree_trace::trace_with(self.tree, ray, &mut r, stats).map(|h| r.apply(h)),
+        }
+    }
+
+    /// [`octree_trace::trace_resume`] of `ray` at `at`, on the surface
+    /// planes when [`FrameContext::surface`].
+    #[inline]
+    pub fn resume_ray(&self, ray: &IndexRay, at: &Resume<'_>, stats: &mut Stats) -> Option<Hit> {
+        match self.refine(ray) {
+            None => octree_trace::trace_resume(self.tree, ray, at, stats),
+            Some(mut r) => octree_trace::trace_resume_with(self.tree, ray, &mut r, at, stats).map(|h| r.apply(h)),
+        }
+    }
+
+    fn refine(&self, ray: &IndexRay) -> Option<Refine<'a>> {
+        if self.surface {
+            Refine::new(self.tree, ray)
+        } else {
+            None
+        }
     }
 
     /// The tree.
@@ -359,16 +409,13 @@ impl<'a> FrameContext<'a> {
         }
     }
 
-    /// Trace pixel `(px, py)` in full from the root with `octree_trace::trace`.
+    /// Trace pixel `(px, py)` in full from the root ([`FrameContext::trace_ray`]).
     /// Does not record anything: pass the result to [`TileOut::put`].
     #[inline]
     pub fn trace_pixel(&self, px: u32, py: u32) -> PixelResult {
         let ray = self.pixel_ray(px, py);
         let mut stats = Stats::default();
-        let hit = ray
-            .index
-            .as_ref()
-            .and_then(|r| octree_trace::trace(self.tree, r, &mut stats));
+        let hit = ray.index.as_ref().and_then(|r| self.trace_ray(r, &mut stats));
         PixelResult { ray, hit, stats }
     }
 

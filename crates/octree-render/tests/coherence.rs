@@ -17,6 +17,7 @@ fn channels() -> ChannelSpec {
         normal: Some(NormalEncoding::Oct16),
         colour: Some(ColourEncoding::Rgb8),
         diffuse: false,
+        surface: None,
     }
 }
 
@@ -84,6 +85,7 @@ fn frame(tree: &Tree, cam: &Camera, s: &dyn Schedule, threads: usize) -> Rendere
         threads,
         want_depth: true,
         want_ids: true,
+        surface: false,
     };
     render(tree, cam, &Shading::default(), s, &o).expect("renders")
 }

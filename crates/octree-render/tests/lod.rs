@@ -14,6 +14,7 @@ fn threshold_zero_is_exact_and_positive_is_cheaper() {
             normal: Some(NormalEncoding::Oct16),
             colour: Some(ColourEncoding::Rgb8),
             diffuse: false,
+            surface: None,
         },
         ..Default::default()
     };
@@ -28,6 +29,7 @@ fn threshold_zero_is_exact_and_positive_is_cheaper() {
         threads: 1,
         want_depth: true,
         want_ids: true,
+        surface: false,
     };
     let sh = Shading::default();
     let exact = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();

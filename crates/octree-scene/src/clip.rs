@@ -129,6 +129,22 @@ impl Solid for ClipSolid {
     fn depth_limit(&self, b: &Aabb) -> Option<u8> {
         self.inner.depth_limit(b)
     }
+
+    /// The inner solid's points inside the cut box (points on the cut faces
+    /// are not sampled: a cell there fits its plane to the inner surface).
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        let c = &self.cut;
+        let from = out.len();
+        self.inner.surface_points(b, lines, out);
+        let mut k = from;
+        while k < out.len() {
+            if (0..3).all(|a| out[k][a] >= c.min[a] && out[k][a] <= c.max[a]) {
+                k += 1;
+            } else {
+                out.swap_remove(k);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 use octree_core::{
     Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, Frame, MAX_DEPTH, NormalEncoding, Op, Progress,
-    ROOT_EDGE, Solid, Sphere, Tree, Union,
+    ROOT_EDGE, Solid, Sphere, SurfaceEncoding, Tree, Union,
 };
 use octree_render::{Camera, Light, Lighting, Lights, MAX_IMAGE_SIDE, MAX_LIGHTS, Shading};
 
@@ -39,7 +39,7 @@ pub use error::{SceneError, SceneErrorKind};
 pub use schema::{
     BlobsDef, BoxDef, ByteOrderDef, CameraDef, ChannelsDef, CityDef, ClipDef, ColourDef, CsgDef, CtPhantomDef,
     ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef, RawDef,
-    RegionDef, SceneDef, SideDef, Source, SphereDef, VolumeDef, VolumeFile,
+    RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, VolumeDef, VolumeFile,
 };
 
 /// A checked scene: a parsed [`SceneDef`] whose every value is usable, the
@@ -205,6 +205,9 @@ impl Scene {
                 ColourDef::Palette => ColourEncoding::Palette,
             }),
             diffuse: c.diffuse || self.def.lighting == LightingDef::Precomputed,
+            surface: c.surface.map(|s| match s {
+                SurfaceDef::Plane8 => SurfaceEncoding::Plane8,
+            }),
         }
     }
 
@@ -715,6 +718,12 @@ fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), SceneError> {
         return bad(
             "lighting",
             "Precomputed needs a normal channel to compute from (channels.normal: Some(..))".into(),
+        );
+    }
+    if def.channels.surface.is_some() && def.channels.normal.is_none() {
+        return bad(
+            "channels.surface",
+            "the surface planes use the leaves' normals: it needs a normal channel (channels.normal: Some(..))".into(),
         );
     }
     for (f, v) in [("image.width", def.image.width), ("image.height", def.image.height)] {

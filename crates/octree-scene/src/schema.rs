@@ -391,6 +391,11 @@ pub struct ChannelsDef {
     /// Store a precomputed diffuse channel (implied by `lighting: Precomputed`).
     #[serde(default)]
     pub diffuse: bool,
+    /// The sub-voxel surface plane per boundary leaf, so that hits lie on
+    /// the surface rather than on the voxel (needs `normal`); `None` for
+    /// none.
+    #[serde(default)]
+    pub surface: Option<SurfaceDef>,
 }
 
 impl Default for ChannelsDef {
@@ -399,8 +404,16 @@ impl Default for ChannelsDef {
             normal: default_normal(),
             colour: default_colour_enc(),
             diffuse: false,
+            surface: None,
         }
     }
+}
+
+/// Surface encodings (see `octree_core::SurfaceEncoding`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SurfaceDef {
+    /// One byte per leaf: the plane's offset along the leaf's normal.
+    Plane8,
 }
 
 /// Normal encodings (see `octree_core::NormalEncoding`).

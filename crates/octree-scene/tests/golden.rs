@@ -41,6 +41,7 @@ fn render_scene(name: &str, threads: usize) -> RenderedFrame {
         threads,
         want_depth: false,
         want_ids: true,
+        surface: false,
     };
     render(&tree, &camera, &scene.shading(), &FullSchedule, &opts).unwrap()
 }

@@ -94,6 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             normal: Some(NormalEncoding::Oct32),
             colour: Some(ColourEncoding::Rgb8),
             diffuse: false,
+            surface: None,
         },
         ..BuildOptions::default()
     };

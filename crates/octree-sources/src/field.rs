@@ -753,6 +753,60 @@ impl Solid for Isosurface {
             colour: self.colour,
         }
     }
+
+    /// Exact points of the isosurface on the sample lines: along an
+    /// axis-aligned line the trilinear interpolant is linear between grid
+    /// planes, so each crossing is one division. Where a line leaves the
+    /// domain (a grid or clip face) inside the solid, that face point too.
+    /// Points on the mask's boundary are not sampled; points outside the
+    /// mask are dropped.
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        let d = &self.domain;
+        let inside_mask = |p: [f64; 3]| self.h.as_ref().is_none_or(|(h, _)| self.interp(h, p) > 0.0);
+        for (axis, s, e) in octree_core::surface::sample_lines(b.min, b.max, lines) {
+            if (0..3).any(|k| k != axis && (s[k] < d.min[k] || s[k] > d.max[k])) {
+                continue;
+            }
+            let lo = s[axis].max(d.min[axis]);
+            let hi = e[axis].min(d.max[axis]);
+            if lo > hi {
+                continue;
+            }
+            let at = |x: f64| {
+                let mut p = s;
+                p[axis] = x;
+                p
+            };
+            // Breakpoints: the ends and the grid planes between them.
+            let (o, h) = (self.origin[axis], self.spacing[axis]);
+            let mut x0 = lo;
+            let mut g0 = self.interp(&self.g, at(x0));
+            if g0 > 0.0 && lo > s[axis] && inside_mask(at(lo)) {
+                out.push(at(lo));
+            }
+            let mut k = ((lo - o) / h).floor() + 1.0;
+            loop {
+                let x1 = (o + k * h).min(hi);
+                let g1 = self.interp(&self.g, at(x1));
+                if (g0 > 0.0) != (g1 > 0.0) {
+                    let x = x0 + (x1 - x0) * (g0 / (g0 - g1));
+                    let p = at(x.clamp(x0, x1));
+                    if inside_mask(p) {
+                        out.push(p);
+                    }
+                }
+                if x1 >= hi {
+                    if g1 > 0.0 && hi < e[axis] && inside_mask(at(hi)) {
+                        out.push(at(hi));
+                    }
+                    break;
+                }
+                x0 = x1;
+                g0 = g1;
+                k += 1.0;
+            }
+        }
+    }
 }
 
 #[cfg(test)]

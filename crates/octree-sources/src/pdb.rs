@@ -268,6 +268,10 @@ impl Solid for Molecule {
     fn surface(&self, b: &Aabb) -> Surface {
         self.spheres.surface(b)
     }
+
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        self.spheres.surface_points(b, lines, out);
+    }
 }
 
 #[cfg(test)]

@@ -348,6 +348,40 @@ impl Solid for SphereSet {
             colour: ball.colour,
         }
     }
+
+    /// The points of the union's surface on the sample lines: each ball's
+    /// crossings that lie in no other ball meeting the box.
+    fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
+        let mut near = Vec::new();
+        let mut stack = NodeStack::root();
+        while let Some(n) = stack.pop() {
+            let node = self.nodes[n];
+            if !boxes_overlap(&node.aabb, b) {
+                continue;
+            }
+            if node.count == 0 {
+                stack.push(node.first);
+                stack.push(node.first + 1);
+                continue;
+            }
+            for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
+                let ball = &self.balls[i as usize];
+                if dist2_range(ball.centre, b).0 <= ball.radius * ball.radius {
+                    near.push(i as usize);
+                }
+            }
+        }
+        for &i in &near {
+            let ball = &self.balls[i];
+            let outside_others = |p: [f64; 3]| {
+                near.iter().all(|&j| {
+                    let o = &self.balls[j];
+                    j == i || dist(p, o.centre) >= o.radius
+                })
+            };
+            octree_core::surface::sphere_points(b, lines, ball.centre, ball.radius, outside_others, out);
+        }
+    }
 }
 
 /// Entry parameter of the ray into a box (clamped to 0), if it meets the box

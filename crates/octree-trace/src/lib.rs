@@ -2,8 +2,15 @@
 //!
 //! Exact integer ray traversal of octrees: the paper's discrete ray casting
 //! (main direction, state byte from three projections, child order from a
-//! table), a float parametric traversal as the classic baseline, and an exact
-//! brute-force reference for tests (feature `reference`).
+//! table), one walk generic over what stops it (first hit, a leaf filter,
+//! level of detail, a resume point), the sub-voxel surface test as a leaf
+//! filter (`surface`, float, on the exact walk's candidate leaves), a float
+//! parametric traversal as the classic baseline, and an exact brute-force
+//! reference for tests (feature `reference`).
+//!
+//! A ray is held as its two points on the root's main planes in `2^-14`
+//! integer units: a ray given exactly through an edge or a corner of a cell
+//! is answered for that rounded ray (`integer` module docs).
 //!
 //! What this crate must never do: allocate per ray, fail while tracing (bad
 //! data is rejected when a tree is loaded, bad rays when they are made),
@@ -16,6 +23,7 @@ pub mod integer;
 pub mod ray;
 #[cfg(feature = "reference")]
 pub mod reference;
+pub mod surface;
 #[cfg(feature = "reference")]
 pub mod testing;
 

@@ -150,6 +150,7 @@ pub fn frame(
         threads,
         want_depth: true,
         want_ids: true,
+        surface: false,
     };
     Ok(match r {
         Renderer::Traced(s) if threads == 1 => {
