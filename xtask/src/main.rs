@@ -18,7 +18,11 @@ commands:
                            benches/scenes/rows.json with every schedule, errors
                            against full tracing, memory; writes
                            target/bench-scenes/report.{md,json} (see
-                           `cargo xtask bench-scenes --help`)";
+                           `cargo xtask bench-scenes --help`)
+  surface-error [options]  depth error and silhouettes of the sub-voxel surface
+                           channel against each scene's exact surface, with and
+                           without it, beside frame time and memory; writes
+                           target/surface-error/report.{md,json}";
 
 fn main() -> ExitCode {
     // Errors are printed by hand: one clear message, no backtrace even when
@@ -40,6 +44,7 @@ fn run() -> anyhow::Result<()> {
         ["regen-tables"] => tables::regen(tables::Mode::Write),
         ["regen-tables", "--check"] => tables::regen(tables::Mode::Check),
         ["bench-scenes", rest @ ..] => bench::run(rest),
+        ["surface-error", rest @ ..] => bench::surface::run(rest),
         ["help" | "--help" | "-h"] => {
             println!("{USAGE}");
             Ok(())

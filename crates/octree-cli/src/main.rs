@@ -70,7 +70,9 @@ enum Command {
         Output, one line per ray, exactly:\n  hit DEPTH X Y Z KIND T\n  miss\n\
         where X Y Z are the leaf's integer cell coordinates at its depth (origin / edge), KIND is one of \
         interior-voxel, interior-term, boundary-voxel, boundary-term, and T is the ray parameter where \
-        the ray enters the leaf (the world distance for a unit direction; 0 when the ray starts inside).")]
+        the ray enters the leaf (the world distance for a unit direction; 0 when the ray starts inside).
+
+        Exactness: each ray is held as its two points on the root cube's lower and upper planes of its         main axis, in fixed point of 2^-14 integer units, and the traversal returns exactly the leaf an         exact rational oracle returns for that fixed-point ray (half-open cells). A ray given exactly         through an edge or a corner of a cell is answered for its rounding, which may pass a hair to one         side of that edge. Leaves are voxel hits: the sub-voxel surface channel is a render option.")]
     Trace(TraceArgs),
     /// Print every leaf of a built tree.
     #[command(

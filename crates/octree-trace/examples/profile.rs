@@ -1,7 +1,10 @@
 //! Traces primary rays at a depth-9 sphere many times, for profilers
 //! (`perf record`, `valgrind --tool=callgrind`). Prints ns per ray: the
 //! mean and the best repetition by wall clock, and the mean time on the CPU.
-//! Usage: `cargo run --release -p octree-trace --example profile [integer|float] [depth]`.
+//! Usage: `cargo run --release -p octree-trace --example profile [integer|float|filter|surface] [depth]`
+//! (`filter`: the walk with an accept-everything leaf filter, which carries
+//! cells; `surface`: the sub-voxel surface test on a tree built with the
+//! surface channel, `octree_trace::surface::trace_surface`).
 //! `REPS` (default 20) sets the repetitions; instructions per ray are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * 65536)` under `valgrind --tool=callgrind`.
 
@@ -16,6 +19,11 @@ fn main() {
         depth,
         form: Form::Shell,
         threads: 2,
+        channels: octree_core::ChannelSpec {
+            normal: Some(octree_core::NormalEncoding::Oct16),
+            surface: (which == "surface").then_some(octree_core::SurfaceEncoding::Plane8),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let tree = build(
@@ -48,7 +56,15 @@ fn main() {
             rays.push(WorldRay::new(eye, d).unwrap().to_index(tree.frame()).unwrap());
         }
     }
-    let f = if which == "float" { float::trace } else { integer::trace };
+    fn accept_all(tree: &octree_core::Tree, r: &octree_trace::IndexRay, st: &mut Stats) -> Option<octree_trace::Hit> {
+        integer::trace_with(tree, r, &mut |_, _, _| true, st)
+    }
+    let f = match which {
+        "float" => float::trace,
+        "filter" => accept_all,
+        "surface" => octree_trace::surface::trace_surface,
+        _ => integer::trace,
+    };
     let mut st = Stats::default();
     let start = std::time::Instant::now();
     let mut hits = 0;

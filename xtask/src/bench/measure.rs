@@ -246,6 +246,7 @@ pub struct Spread {
     pub n: u64,
     pub mean: f64,
     pub p50: f64,
+    pub p90: f64,
     pub p99: f64,
     pub max: f64,
 }
@@ -262,12 +263,14 @@ impl Spread {
             *v.select_nth_unstable_by(k, f64::total_cmp).1
         };
         let p99 = pct(0.99);
+        let p90 = pct(0.9);
         let p50 = pct(0.5);
         let max = v.iter().cloned().fold(0.0, f64::max);
         Spread {
             n: n as u64,
             mean,
             p50,
+            p90,
             p99,
             max,
         }

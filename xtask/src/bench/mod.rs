@@ -22,6 +22,7 @@ mod paper;
 mod plot;
 mod report;
 mod spheres;
+pub mod surface;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
