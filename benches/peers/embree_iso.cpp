@@ -14,13 +14,13 @@
 //
 // Prints one JSON line per (mode, threads) frame, with the mesh's bytes
 // (vertices + indices) and the bytes Embree itself holds after the commit
-// (its memory monitor callback: the BVH and its bookkeeping). Writes the
-// depth of the first frame (f32 LE, +inf miss, as `octree render
-// --depth-out`) when --depth-out is given.
+// (its memory monitor callback: the BVH and its bookkeeping). With
+// --depth-out P, writes each frame's depth (f32 LE, +inf miss, as `octree
+// render --depth-out`) to P-<mode>-t<threads>.f32.
 //
 // Built by benches/peers/run:
 //   g++ -O2 -march=native -ffp-contract=off -std=c++17 embree_iso.cpp -lembree3 -pthread
-// Usage: embree_iso --n 512 --width 1600 --height 1200 --threads 1,2 [--depth-out d.f32]
+// Usage: embree_iso --n 512 --width 1600 --height 1200 --threads 1,2 [--depth-out PREFIX]
 #include <embree3/rtcore.h>
 
 #include <algorithm>
@@ -228,7 +228,6 @@ int main(int argc, char** argv) {
 
     Camera cam = scene_camera(w, h);
     const char* modes[] = {"x1", "x8", "x16"};
-    bool wrote = false;
     for (int threads : thread_counts)
         for (const char* mode : modes) {
             Frame f(w, h);
@@ -250,7 +249,8 @@ int main(int argc, char** argv) {
                         mesh.n_vertices(), mesh.n_triangles(), mesh_bytes, (long long)embree_bytes.load(),
                         (long long)embree_peak.load(), t1 - t0, t2 - t1, t3 - t2);
             std::fflush(stdout);
-            if (!wrote && !depth_out.empty()) write_depth(depth_out, f.depth), wrote = true;
+            if (!depth_out.empty())
+                write_depth(depth_out + "-" + mode + "-t" + std::to_string(threads) + ".f32", f.depth);
         }
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);

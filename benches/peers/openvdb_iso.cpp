@@ -17,12 +17,13 @@
 // two-light Lambert shade as the Embree program (from the level set's
 // normal) and the depth store.
 //
-// Prints one JSON line per thread count; writes the first frame's depth
-// (f32 LE, +inf miss, as `octree render --depth-out`) with --depth-out.
+// Prints one JSON line per thread count; with --depth-out P, writes each
+// frame's depth (f32 LE, +inf miss, as `octree render --depth-out`) to
+// P-t<threads>.f32.
 //
 // Built by benches/peers/run:
 //   g++ -O2 -march=native -ffp-contract=off -std=c++17 openvdb_iso.cpp -lopenvdb -ltbb -pthread
-// Usage: openvdb_iso --n 512 --width 1600 --height 1200 --threads 1,2 [--depth-out d.f32]
+// Usage: openvdb_iso --n 512 --width 1600 --height 1200 --threads 1,2 [--depth-out PREFIX]
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/LevelSetRebuild.h>
@@ -65,7 +66,6 @@ int main(int argc, char** argv) {
     const Isect proto(*ls);
     Camera cam = scene_camera(w, h);
     Shade shade;
-    bool wrote = false;
     for (const char* p = threads_arg.c_str(); *p;) {
         int threads = std::atoi(p);
         while (*p && *p != ',') ++p;
@@ -97,6 +97,6 @@ int main(int argc, char** argv) {
                     threads, n, w, h, b - a, (unsigned long long)f.hits(), (unsigned long long)grey, grid_bytes,
                     active, t1 - t0, t2 - t1);
         std::fflush(stdout);
-        if (!wrote && !depth_out.empty()) write_depth(depth_out, f.depth), wrote = true;
+        if (!depth_out.empty()) write_depth(depth_out + "-t" + std::to_string(threads) + ".f32", f.depth);
     }
 }
