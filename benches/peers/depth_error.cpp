@@ -9,7 +9,7 @@
 // and the silhouette mismatches (share of the rays exactly one of them hits).
 //
 // Built by benches/peers/run:
-//   g++ -O2 -std=c++17 depth_error.cpp
+//   g++ -O2 -march=native -ffp-contract=off -std=c++17 depth_error.cpp
 // Usage: depth_error --n 512 --width 1600 --height 1200 --ref ref.f32 --depth d.f32 --name embree
 #include <algorithm>
 

@@ -233,9 +233,10 @@ int main(int argc, char** argv) {
             Frame f(w, h);
             Tracer tr{scene, cam, Shade{}, f};
             double a = now();
+            const std::string m = mode;
             parallel_rows(h, 4, threads, [&](int y0, int y1) {
-                if (mode[1] == '1' && mode[2] == 0) tr.rows1(y0, y1);
-                else if (mode[1] == '8') tr.rows_packet<4, 2, RTCRayHit8>(y0, y1, rtcIntersect8);
+                if (m == "x1") tr.rows1(y0, y1);
+                else if (m == "x8") tr.rows_packet<4, 2, RTCRayHit8>(y0, y1, rtcIntersect8);
                 else tr.rows_packet<4, 4, RTCRayHit16>(y0, y1, rtcIntersect16);
             });
             double b = now();

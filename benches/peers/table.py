@@ -140,7 +140,7 @@ rounds = max(rn for rec in frames.values() for rn, _, _ in rec)
 notes = (
     f"{w}x{h} primary rays ({pixels:,}), samples {n}^3, fastest of {rounds} interleaved round(s); "
     f"depth errors in voxels of 1/{n} against the reference ({ref['rays']:,} rays, every 4th pixel in x and y; "
-    f"reference hits {100 * ref['hits'] / ref['rays']:.2f} %); Octant tree {info['leaves'] if 'leaves' in info else info['nodes']['leaves']:,} "
+    f"reference hits {100 * ref['hits'] / ref['rays']:.2f} %); Octant tree {info['nodes']['leaves']:,} "
     f"leaves at depth {info['depth']}; Embree mesh {meta['embree']['triangles']:,} triangles, "
     f"{meta['embree']['vertices']:,} vertices; OpenVDB level set {meta['openvdb']['active_voxels']:,} active voxels. "
     f"Octant exact depth == full depth: {exact_equals_full}; Embree packet depths == rtcIntersect1's: "
@@ -160,7 +160,11 @@ with open(os.path.join(out, "peers.json"), "w") as f:
             "machine": machine,
             "reference": ref,
             "octant_info": info,
-            "embree_build": {k: meta["embree"][k] for k in meta["embree"] if k.endswith(("seconds", "bytes", "ices", "gles")) and k != "seconds"},
+            "embree_build": {
+                k: meta["embree"][k]
+                for k in ("sample_seconds", "mesh_seconds", "bvh_seconds", "vertices", "triangles", "mesh_bytes",
+                          "embree_bytes", "embree_peak_bytes")
+            },
             "openvdb_build": {k: meta["openvdb"][k] for k in ("sample_seconds", "level_set_seconds", "grid_bytes", "active_voxels")},
             "octant_build_seconds": meta["octant"]["build_seconds"],
             "exact_depth_equals_full": exact_equals_full,
