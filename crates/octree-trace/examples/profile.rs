@@ -92,6 +92,20 @@ fn main() {
         println!("{which} depth {depth}: 0 reps");
         return;
     }
+    if which == "surface" {
+        // Leaves the surface test rejected, per ray (one untimed pass).
+        let mut rejected = 0;
+        for r in &rays {
+            if let Some(mut f) = octree_trace::surface::Refine::new(&tree, r) {
+                octree_trace::trace_with(&tree, r, &mut f, &mut Stats::default());
+                rejected += f.rejected();
+            }
+        }
+        println!(
+            "surface: {:.3} leaves rejected per ray",
+            rejected as f64 / rays.len() as f64
+        );
+    }
     let n = rays.len() as f64;
     let ns = start.elapsed().as_nanos() as f64 / (reps as f64 * n);
     println!(

@@ -31,8 +31,11 @@ pub struct Refine<'a> {
     normals: &'a Normals,
     origin: [f64; 3],
     dir: [f64; 3],
-    /// `1 / dir` per axis (infinite for a zero component).
+    /// `1 / dir` per axis (`+inf` for a zero component).
     inv: [f64; 3],
+    /// Per axis 0 when the ray travels towards `+`, else 1: which of a
+    /// cell's two planes it meets first (in edges from the lower).
+    near: [f64; 3],
     /// The ray's own start: `t` below it is not on the ray.
     t_min: f64,
     /// The accepted leaf's hit parameter (`None` when it had no plane).
@@ -52,7 +55,8 @@ impl<'a> Refine<'a> {
             normals,
             origin: ray.origin(),
             dir: ray.dir(),
-            inv: ray.dir().map(|c| 1.0 / c),
+            inv: ray.dir().map(|c| if c == 0.0 { f64::INFINITY } else { 1.0 / c }),
+            near: ray.dir().map(|c| if c < 0.0 { 1.0 } else { 0.0 }),
             t_min: ray.start().map_or(0.0, |s| ray.t_at_main(s as f64)).max(0.0),
             t: None,
             rejected: 0,
@@ -87,20 +91,18 @@ impl LeafFilter for Refine<'_> {
             self.t = None;
             return true;
         };
-        let n = self.normals.get(i).map(f64::from);
+        let (n, len) = direction(self.normals, i);
         let lo = cell.origin().map(|c| c as f64);
         let e = cell.edge() as f64;
         let (o, d) = (self.origin, self.dir);
+        // The slab test without branches: per axis the near and far planes
+        // are known from the direction's sign; a zero component has an
+        // infinite inverse, and `max`/`min` pass over the NaN of a ray on
+        // a plane.
         let (mut t0, mut t1) = (self.t_min, f64::INFINITY);
         for a in 0..3 {
-            if d[a] == 0.0 {
-                if o[a] < lo[a] || o[a] > lo[a] + e {
-                    t1 = f64::NEG_INFINITY;
-                }
-                continue;
-            }
-            let (x, y) = ((lo[a] - o[a]) * self.inv[a], (lo[a] + e - o[a]) * self.inv[a]);
-            let (x, y) = if x <= y { (x, y) } else { (y, x) };
+            let x = (lo[a] + self.near[a] * e - o[a]) * self.inv[a];
+            let y = (lo[a] + (1.0 - self.near[a]) * e - o[a]) * self.inv[a];
             t0 = t0.max(x);
             t1 = t1.min(y);
         }
@@ -111,9 +113,12 @@ impl LeafFilter for Refine<'_> {
             self.rejected += 1;
             return false;
         }
-        let c = lo.map(|x| x + e / 2.0);
-        let s = |t: f64| (0..3).map(|a| n[a] * (o[a] + t * d[a] - c[a])).sum::<f64>() - off * e;
-        let (s0, s1) = (s(t0), s(t1));
+        // The plane with the unnormalised normal, `n . (x - c) = off e |n|`,
+        // along the ray: `s(t) = s_o + t s_d`.
+        let h = e / 2.0;
+        let s_o = n[0] * (o[0] - lo[0] - h) + n[1] * (o[1] - lo[1] - h) + n[2] * (o[2] - lo[2] - h) - off * e * len;
+        let s_d = n[0] * d[0] + n[1] * d[1] + n[2] * d[2];
+        let (s0, s1) = (s_o + t0 * s_d, s_o + t1 * s_d);
         if s0 <= 0.0 {
             self.t = Some(t0);
             return true;
@@ -125,6 +130,33 @@ impl LeafFilter for Refine<'_> {
         self.t = Some((t0 + (t1 - t0) * (s0 / (s0 - s1))).clamp(t0, t1));
         true
     }
+}
+
+/// The direction of leaf `i`'s stored normal, not normalised, and its
+/// length: the octahedral decode of `octree_core::channel::oct_decode`
+/// without its divisions (the plane test only needs the direction; the
+/// sign and the crossing fraction of `s` do not change with its scale).
+#[inline]
+fn direction(normals: &Normals, i: usize) -> ([f64; 3], f64) {
+    let oct = |code: u32, bits: u32| {
+        let mask = (1u32 << bits) - 1;
+        let k = 2.0 / mask as f64;
+        let x = ((code >> bits) & mask) as f64 * k - 1.0;
+        let y = (code & mask) as f64 * k - 1.0;
+        let z = 1.0 - x.abs() - y.abs();
+        let (x, y) = if z < 0.0 {
+            ((1.0 - y.abs()).copysign(x), (1.0 - x.abs()).copysign(y))
+        } else {
+            (x, y)
+        };
+        [x, y, z]
+    };
+    let n = match normals {
+        Normals::F32x3(v) => v[i].map(f64::from),
+        Normals::Oct32(v) => oct(v[i], 16),
+        Normals::Oct16(v) => oct(v[i] as u32, 8),
+    };
+    (n, (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt())
 }
 
 /// The first hit of `ray` on `tree`'s surface: [`crate::trace`] with the

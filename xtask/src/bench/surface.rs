@@ -71,7 +71,11 @@ fn parse(args: &[&str]) -> anyhow::Result<Args> {
             "--depths" => {
                 a.depths = value()?
                     .split(',')
-                    .map(|s| s.trim().parse::<u8>().with_context(|| format!("--depths: `{s}` is not a depth")))
+                    .map(|s| {
+                        s.trim()
+                            .parse::<u8>()
+                            .with_context(|| format!("--depths: `{s}` is not a depth"))
+                    })
                     .collect::<Result<_, _>>()?;
                 if let Some(d) = a.depths.iter().find(|d| !(1..=14).contains(*d)) {
                     bail!("--depths: {d} is outside 1..=14");
@@ -277,7 +281,13 @@ fn table(rows: &[Row]) -> String {
     for r in rows {
         for (label, e, full, exact, bytes) in [
             ("voxel", &r.voxel_hits, r.seconds[0], r.seconds[2], r.bytes_per_voxel.0),
-            ("surface", &r.surface_hits, r.seconds[1], r.seconds[3], r.bytes_per_voxel.1),
+            (
+                "surface",
+                &r.surface_hits,
+                r.seconds[1],
+                r.seconds[3],
+                r.bytes_per_voxel.1,
+            ),
         ] {
             let p = &e.depth_voxels;
             s.push_str(&format!(
@@ -292,7 +302,11 @@ fn table(rows: &[Row]) -> String {
                 full,
                 exact,
                 bytes,
-                if label == "surface" { r.exact_mismatches.to_string() } else { String::new() }
+                if label == "surface" {
+                    r.exact_mismatches.to_string()
+                } else {
+                    String::new()
+                }
             ));
         }
     }

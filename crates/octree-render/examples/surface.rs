@@ -1,0 +1,62 @@
+//! Times frames of a built tree with the sub-voxel surface test on and off,
+//! full tracing and the exact schedule, interleaved, one thread, and prints
+//! the fastest of each and the ratios.
+//! Usage: `cargo run --release -p octree-render --example surface TREE.oct [REPS]`
+//! (the camera is issue 12's iso512 view; build `fixtures/scenes/iso512.ron`
+//! with `channels.surface: Some(Plane8)` to get such a tree).
+
+use octree_core::Tree;
+use octree_render::{
+    Camera, Coherence, CoherentSchedule, EXACT_BLOCK, FullSchedule, RenderOptions, Schedule, Shading, render,
+};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(path) = args.first() else {
+        eprintln!("usage: surface TREE.oct [REPS]");
+        std::process::exit(2);
+    };
+    let reps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let tree = Tree::load(std::path::Path::new(path)).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
+    });
+    let cam = Camera::new(
+        [1.2162, -0.541747, 1.12735],
+        [0.5, 0.5, 0.32],
+        [0.0, 0.0, 1.0],
+        45.0,
+        1600,
+        1200,
+    )
+    .expect("camera");
+    let sh = Shading::default();
+    let full = FullSchedule;
+    let exact = CoherentSchedule::new(Coherence::Exact, EXACT_BLOCK, 0);
+    let runs: [(&str, &dyn Schedule, bool); 4] = [
+        ("full", &full, false),
+        ("full+surface", &full, true),
+        ("exact", &exact, false),
+        ("exact+surface", &exact, true),
+    ];
+    let mut best = [f64::INFINITY; 4];
+    for _ in 0..reps {
+        for (k, (_, s, surface)) in runs.iter().enumerate() {
+            let o = RenderOptions {
+                threads: 1,
+                surface: *surface,
+                ..Default::default()
+            };
+            let f = render(&tree, &cam, &sh, *s, &o).expect("renders");
+            best[k] = best[k].min(f.stats.seconds);
+        }
+    }
+    for (k, (name, _, _)) in runs.iter().enumerate() {
+        println!("{name:<14} {:.4} s", best[k]);
+    }
+    println!(
+        "surface/plain: full {:.3}x, exact {:.3}x",
+        best[1] / best[0],
+        best[3] / best[2]
+    );
+}
