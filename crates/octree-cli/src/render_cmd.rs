@@ -5,8 +5,9 @@
 use std::io::Write;
 
 use octree_render::{
-    Coherence, CoherentSchedule, Comparison, FrameStats, FullSchedule, RenderOptions, RenderProgress, RenderedFrame,
-    Schedule, compare, render_direct, render_with_progress, write_depth, write_ids, write_png,
+    Coherence, CoherentSchedule, Comparison, EXACT_BLOCK, ExactSchedule, FrameStats, FullSchedule, PAPER_SPACING,
+    RenderOptions, RenderProgress, RenderedFrame, Schedule, compare, render_direct, render_with_progress, write_depth,
+    write_ids, write_png,
 };
 use serde::Serialize;
 
@@ -76,12 +77,12 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         )));
     }
     let coherent =
-        |kind: Coherence| CoherentSchedule::new(kind, a.spacing.unwrap_or(kind.default_spacing()), a.colour_tolerance);
+        |kind: Coherence| CoherentSchedule::new(kind, a.spacing.unwrap_or(PAPER_SPACING), a.colour_tolerance);
     let schedule: Box<dyn Schedule> = match a.schedule {
         ScheduleArg::Full => Box::new(FullSchedule),
         ScheduleArg::Linear => Box::new(coherent(Coherence::Linear)),
         ScheduleArg::Area => Box::new(coherent(Coherence::Area)),
-        ScheduleArg::Exact => Box::new(coherent(Coherence::Exact)),
+        ScheduleArg::Exact => Box::new(ExactSchedule::new(a.spacing.unwrap_or(EXACT_BLOCK))),
     };
     let schedule: Box<dyn Schedule> = if a.lod > 0.0 {
         Box::new(octree_render::LodSchedule { threshold: a.lod })

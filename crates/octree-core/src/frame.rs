@@ -206,6 +206,13 @@ impl Frame {
         [0, 1, 2].map(|a| (p[a] - self.offset[a]) * self.scale)
     }
 
+    /// World direction -> integer frame (the same ray parameter `t`: a
+    /// point `o + t d` maps to `to_integer(o) + t dir_to_integer(d)`).
+    #[inline]
+    pub fn dir_to_integer(&self, d: [f64; 3]) -> [f64; 3] {
+        d.map(|c| c * self.scale)
+    }
+
     /// Integer frame point -> world.
     #[inline]
     pub fn to_world(&self, p: [f64; 3]) -> [f64; 3] {

@@ -6,7 +6,7 @@ use octree_core::{
     Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, NormalEncoding, Sphere, Union, build,
 };
 use octree_render::{
-    Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, Schedule, Shading, compare, render,
+    Camera, Coherence, CoherentSchedule, ExactSchedule, FullSchedule, RenderOptions, Schedule, Shading, compare, render,
 };
 
 fn main() {
@@ -60,13 +60,14 @@ fn main() {
     let sh = Shading::default();
     let full = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();
     let mut list: Vec<Box<dyn Schedule>> = vec![Box::new(FullSchedule)];
-    for k in [Coherence::Linear, Coherence::Area, Coherence::Exact] {
+    for k in [Coherence::Linear, Coherence::Area] {
         list.push(Box::new(CoherentSchedule::new(k, 4, 0)));
     }
+    list.push(Box::new(ExactSchedule::new(4)));
     list.push(Box::new(CoherentSchedule::new(Coherence::Area, 4, 8)));
     for s in [2, 8] {
         list.push(Box::new(CoherentSchedule::new(Coherence::Area, s, 0)));
-        list.push(Box::new(CoherentSchedule::new(Coherence::Exact, s, 0)));
+        list.push(Box::new(ExactSchedule::new(s)));
     }
     println!("{w}x{h} depth {depth}, {threads} thread(s)");
     let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);

@@ -6,9 +6,7 @@
 //! with `channels.surface: Some(Plane8)` to get such a tree).
 
 use octree_core::Tree;
-use octree_render::{
-    Camera, Coherence, CoherentSchedule, EXACT_BLOCK, FullSchedule, RenderOptions, Schedule, Shading, render,
-};
+use octree_render::{Camera, EXACT_BLOCK, ExactSchedule, FullSchedule, RenderOptions, Schedule, Shading, render};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -32,7 +30,7 @@ fn main() {
     .expect("camera");
     let sh = Shading::default();
     let full = FullSchedule;
-    let exact = CoherentSchedule::new(Coherence::Exact, EXACT_BLOCK, 0);
+    let exact = ExactSchedule::new(EXACT_BLOCK);
     let runs: [(&str, &dyn Schedule, bool); 4] = [
         ("full", &full, false),
         ("full+surface", &full, true),
@@ -51,6 +49,34 @@ fn main() {
             best[k] = best[k].min(f.stats.seconds);
         }
     }
+    // The per-pixel ray set-up alone: camera ray, then the integer ray.
+    let mut setup = f64::INFINITY;
+    let mut sink = 0u64;
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        for py in 0..cam.height() {
+            for px in 0..cam.width() {
+                let r = cam.ray(px, py).to_index(tree.frame()).expect("a valid ray");
+                sink = sink.wrapping_add(r.main() as u64 + r.misses() as u64);
+            }
+        }
+        setup = setup.min(t.elapsed().as_secs_f64());
+    }
+    println!("ray set-up     {setup:.4} s ({sink})");
+    let mut setup2 = f64::INFINITY;
+    let cols: Vec<f64> = (0..cam.width()).map(|px| cam.screen_x(px as f64 + 0.5)).collect();
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        for py in 0..cam.height() {
+            let sy = cam.screen_y(py as f64 + 0.5);
+            for &sx in &cols {
+                let r = cam.ray_at(sx, sy).to_index(tree.frame()).expect("a valid ray");
+                sink = sink.wrapping_add(r.main() as u64 + r.misses() as u64);
+            }
+        }
+        setup2 = setup2.min(t.elapsed().as_secs_f64());
+    }
+    println!("ray set-up, screen coordinates cached {setup2:.4} s ({sink})");
     for (k, (name, _, _)) in runs.iter().enumerate() {
         println!("{name:<14} {:.4} s", best[k]);
     }

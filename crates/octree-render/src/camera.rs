@@ -168,10 +168,39 @@ impl Camera {
     /// Unit direction through the continuous pixel position `(x, y)`
     /// (pixel centres are at half-integers). O(1).
     pub fn direction(&self, x: f64, y: f64) -> [f64; 3] {
-        let sx = (x / self.width as f64 * 2.0 - 1.0) * self.tan_half * self.aspect;
-        let sy = (1.0 - y / self.height as f64 * 2.0) * self.tan_half;
+        self.direction_at(self.screen_x(x), self.screen_y(y))
+    }
+
+    /// The horizontal screen coordinate of continuous pixel column `x`:
+    /// the `right` component of [`Camera::direction`] before normalising.
+    /// It depends on the column only, so a tile can compute it once per
+    /// column ([`Camera::ray_at`] then gives the same ray bit for bit).
+    #[inline]
+    pub fn screen_x(&self, x: f64) -> f64 {
+        (x / self.width as f64 * 2.0 - 1.0) * self.tan_half * self.aspect
+    }
+
+    /// The vertical screen coordinate of continuous pixel row `y` (see
+    /// [`Camera::screen_x`]).
+    #[inline]
+    pub fn screen_y(&self, y: f64) -> f64 {
+        (1.0 - y / self.height as f64 * 2.0) * self.tan_half
+    }
+
+    /// The unit direction at screen coordinates `(sx, sy)`.
+    #[inline]
+    fn direction_at(&self, sx: f64, sy: f64) -> [f64; 3] {
         let d = [0, 1, 2].map(|a| self.forward[a] + sx * self.right[a] + sy * self.up_ortho[a]);
         normalise(d)
+    }
+
+    /// The primary ray at screen coordinates `(sx, sy)` ([`Camera::screen_x`]
+    /// of a pixel centre `px + 0.5`, [`Camera::screen_y`] of `py + 0.5`):
+    /// [`Camera::ray`] without the two divisions per pixel.
+    #[inline]
+    pub fn ray_at(&self, sx: f64, sy: f64) -> WorldRay {
+        let d = self.direction_at(sx, sy);
+        WorldRay::new(self.eye, d).expect("camera invariants give a finite eye and a unit direction")
     }
 
     /// The primary ray through the centre of pixel `(px, py)`, row 0 at the

@@ -1,20 +1,13 @@
-//! The coherence schedules: the paper's linear and area schedules (with
-//! optional colour coherence) and, beyond the paper, the exact schedule.
+//! The paper's coherence schedules: linear and area (with optional colour
+//! coherence). The exact schedule, beyond the paper, is `exact`.
 //!
 //! Each tile is one unit of work with its own state, so the image does not
-//! depend on the thread count. For the paper's schedules a tile's first and
-//! last rows and columns are references (tiles do not share pixels); their
-//! tiles are `16 * spacing + 1` pixels square so that the reference grid
-//! fits them, the exact schedule's `16 * spacing`.
+//! depend on the thread count. A tile's first and last rows and columns are
+//! references (tiles do not share pixels); tiles are `16 * spacing + 1`
+//! pixels square so that the reference grid fits them.
 //!
 //! - `linear` (paper 5.1): every row by `octree_coherence::linear_plan`.
 //! - `area` (paper 5.2): blocks by `octree_coherence::area_plan`.
-//! - `exact`: no references. Per `spacing x spacing` block, the clearance of
-//!   the cone over its rays (`octree_coherence::clearance`); a block whose
-//!   cone meets nothing is a miss without rays; every other pixel resumes
-//!   its ray at its point just before the clearance
-//!   (`octree_coherence::Locator`, `octree_trace::trace_resume`). Equal to
-//!   full tracing by construction (`docs/COHERENCE.md`).
 //! - Colour coherence (paper 5.3): a pixel whose two sources are its direct
 //!   neighbours (`r = 2`) and whose colours differ by less than the
 //!   tolerance in every channel gets their mean, untraced. The test comes
@@ -22,7 +15,7 @@
 //!
 //! Not here: the trajectory machinery itself (`octree-coherence`).
 
-use octree_coherence::{Cone, Locator, Restart, Step, Trajectory, area_plan, clearance, linear_plan, trace_between};
+use octree_coherence::{Restart, Step, Trajectory, area_plan, linear_plan, trace_between};
 use octree_trace::Stats;
 
 use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Tile, TileOut};
@@ -31,34 +24,13 @@ use crate::schedule::{FrameContext, Pixel, PixelResult, Provenance, Schedule, Ti
 /// schedules' default.
 pub const PAPER_SPACING: u32 = 4;
 
-/// The exact schedule's default block side. Measured at 1600x1200, one
-/// thread (`octree render SCENE --schedule exact --spacing S`, fastest of
-/// 3): molecule 0.212 / 0.181 / 0.178 s for S = 4 / 8 / 16 (full 0.422),
-/// city 0.352 / 0.298 / 0.303 (full 0.566), MRI 0.243 / 0.203 / 0.208
-/// (full 0.449): a cone per 8x8 block costs a quarter of the searches of
-/// 4x4 and proves almost as much.
-pub const EXACT_BLOCK: u32 = 8;
-
-/// Which coherence schedule.
+/// Which of the paper's coherence schedules.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Coherence {
     /// The paper's linear schedule.
     Linear,
     /// The paper's area schedule.
     Area,
-    /// The exact schedule (equal to full tracing by construction).
-    Exact,
-}
-
-impl Coherence {
-    /// The spacing a schedule of this kind uses unless told otherwise: the
-    /// paper's for linear and area, [`EXACT_BLOCK`] for exact.
-    pub fn default_spacing(self) -> u32 {
-        match self {
-            Coherence::Linear | Coherence::Area => PAPER_SPACING,
-            Coherence::Exact => EXACT_BLOCK,
-        }
-    }
 }
 
 /// A coherence schedule with its spacing and colour tolerance.
@@ -71,20 +43,16 @@ pub struct CoherentSchedule {
 }
 
 impl CoherentSchedule {
-    /// A schedule; `spacing` (distance between references, the block side
-    /// of `Exact`) is clamped to 2..=16, `colour_tolerance` 0 turns colour
-    /// coherence off (`Exact` has none: the tolerance is ignored).
+    /// A schedule; `spacing` (distance between references) is clamped to
+    /// 2..=16, `colour_tolerance` 0 turns colour coherence off.
     pub fn new(kind: Coherence, spacing: u32, colour_tolerance: u8) -> CoherentSchedule {
         let spacing = spacing.clamp(2, 16);
-        // Colour coherence guesses pixels; the exact schedule never does.
-        let colour_tolerance = if kind == Coherence::Exact { 0 } else { colour_tolerance };
         let base = match kind {
             Coherence::Linear => "linear",
             Coherence::Area => "area",
-            Coherence::Exact => "exact",
         };
         let mut name = base.to_string();
-        if spacing != kind.default_spacing() {
+        if spacing != PAPER_SPACING {
             name = format!("{name}-{spacing}");
         }
         if colour_tolerance > 0 {
@@ -132,19 +100,11 @@ impl Schedule for CoherentSchedule {
     }
 
     fn tile_size(&self) -> [u32; 2] {
-        // The paper's schedules share their edge pixels between blocks, the
-        // exact schedule's blocks do not.
-        let side = match self.kind {
-            Coherence::Exact => 16 * self.spacing,
-            _ => 16 * self.spacing + 1,
-        };
-        [side, side]
+        // References on the tiles' edges: the reference grid fits.
+        [16 * self.spacing + 1, 16 * self.spacing + 1]
     }
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
-        if self.kind == Coherence::Exact {
-            return self.render_exact(ctx, tile, out);
-        }
         // The trajectory store is reused between the tiles of a thread: it is
         // large (a trajectory holds a whole branch), and every entry is
         // written before it is read (`done`), so it needs no clearing.
@@ -173,7 +133,6 @@ impl Schedule for CoherentSchedule {
                     .collect()
             }
             Coherence::Area => area_plan(w, h, s),
-            Coherence::Exact => unreachable!("handled above"),
         };
         for step in &plan {
             let (px, py) = st.pos(step.at);
@@ -293,88 +252,5 @@ impl CoherentSchedule {
         st.traj[i] = t;
         st.done[i] = true;
         out.put(ctx, px, py, &PixelResult { ray, hit: t.hit, stats }, how);
-    }
-
-    /// The exact schedule on one tile (`docs/COHERENCE.md`). Blocks of
-    /// `spacing x spacing` pixels; per block the clearance `Z` of the cone
-    /// over its pixel rays (`octree_coherence::clearance`): no point of any
-    /// of its rays at axial depth below `Z` lies in an occupied leaf. Per
-    /// pixel the ray's point `P` just before depth `Z`, the branch of nodes
-    /// holding it (`Locator`, cached between pixels), and the traversal
-    /// resumed there (`octree_trace::trace_resume`), which finds the first
-    /// hit after `P`: the full trace's hit. A block whose cone meets no
-    /// occupied leaf is a miss without tracing.
-    fn render_exact(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
-        let tree = ctx.tree();
-        let cam = ctx.camera();
-        let frame = tree.frame();
-        let eye = frame.to_integer(cam.eye());
-        let scale = frame.scale();
-        let dirf = |x: f64, y: f64| cam.direction(x, y).map(|c| c * scale);
-        let mut loc = Locator::new(tree);
-        let s = self.spacing;
-        let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
-        let margin = octree_coherence::beam::MARGIN;
-        for by in (tile.y0..ye).step_by(s as usize) {
-            let y1 = (by + s).min(ye) - 1;
-            for bx in (tile.x0..xe).step_by(s as usize) {
-                let x1 = (bx + s).min(xe) - 1;
-                // A single row or column spans no area: widen it by a hair.
-                let (ex, ey) = (if x1 == bx { 0.01 } else { 0.0 }, if y1 == by { 0.01 } else { 0.0 });
-                let c = |p: u32, e: f64| p as f64 + 0.5 + e;
-                let cone = Cone::new(
-                    eye,
-                    [
-                        dirf(c(bx, -ex), c(by, -ey)),
-                        dirf(c(x1, ex), c(by, -ey)),
-                        dirf(c(x1, ex), c(y1, ey)),
-                        dirf(c(bx, -ex), c(y1, ey)),
-                    ],
-                );
-                // The cone's search is work of the schedule: its nodes count.
-                let clear = cone.map(|k| {
-                    let mut cs = Stats::default();
-                    let z = clearance(tree, &k, &mut cs);
-                    out.record_work(&cs);
-                    (k, z)
-                });
-                if clear.is_some_and(|(_, z)| z == f64::INFINITY) {
-                    // The cone meets no occupied leaf: every pixel misses,
-                    // and no ray needs to be made.
-                    for py in by..=y1 {
-                        for px in bx..=x1 {
-                            out.write(px, py, ctx.background(Provenance::Culled));
-                        }
-                    }
-                    continue;
-                }
-                for py in by..=y1 {
-                    for px in bx..=x1 {
-                        let ray = ctx.pixel_ray(px, py);
-                        let mut stats = Stats::default();
-                        let (Some(r), Some((cone, z))) = (ray.index, clear) else {
-                            // No cone (degenerate corners) or no integer ray.
-                            let hit = ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut stats));
-                            out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
-                            continue;
-                        };
-                        // P: the ray's point just before depth Z (the margins
-                        // cover the fixed-point ray's offset from this one).
-                        let w = ray.world.dir();
-                        let t = (cone.distance_at_depth(w, z) - margin).max(0.0);
-                        let p = [0, 1, 2].map(|a| eye[a] + t * w[a]);
-                        let (hit, how) = match loc.resume_at(p, margin) {
-                            Some(at) => {
-                                out.record_fork_depth(at.nodes.len() - 1);
-                                (ctx.resume_ray(&r, &at, &mut stats), Provenance::Restarted)
-                            }
-                            // P outside the cube (or a tree of one leaf).
-                            None => (ctx.trace_ray(&r, &mut stats), Provenance::Traced),
-                        };
-                        out.put(ctx, px, py, &PixelResult { ray, hit, stats }, how);
-                    }
-                }
-            }
-        }
     }
 }

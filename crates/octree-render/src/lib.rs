@@ -30,6 +30,7 @@ pub mod coherent;
 pub mod compare;
 pub mod direct;
 pub mod error;
+pub mod exact;
 pub mod lod;
 mod math;
 pub mod output;
@@ -38,15 +39,16 @@ pub mod schedule;
 pub mod shade;
 
 pub use camera::{Camera, MAX_IMAGE_SIDE};
-pub use coherent::{Coherence, CoherentSchedule, EXACT_BLOCK, PAPER_SPACING};
+pub use coherent::{Coherence, CoherentSchedule, PAPER_SPACING};
 pub use compare::{Comparison, compare, compare_rgb};
 pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
+pub use exact::{EXACT_BLOCK, ExactSchedule};
 pub use lod::{LodSchedule, NODE_ID, shade_node};
 pub use output::{write_atomic, write_depth, write_ids, write_png};
 pub use render::{FrameStats, RenderOptions, RenderProgress, RenderedFrame, render, render_with_progress};
 pub use schedule::{
-    FrameContext, FullSchedule, MISS, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut, TileStats,
-    TraceOrigin,
+    FrameContext, FullSchedule, MISS, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut, TileRays,
+    TileStats, TraceOrigin,
 };
 pub use shade::{Light, Lighting, Lights, MAX_LIGHTS, Shading, entry_face_normal, precompute_diffuse};

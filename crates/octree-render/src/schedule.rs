@@ -409,11 +409,33 @@ impl<'a> FrameContext<'a> {
         }
     }
 
+    /// The pixel rays of one tile: [`FrameContext::pixel_ray`] with each
+    /// column's and row's screen coordinate computed once (the same rays bit
+    /// for bit, two divisions fewer per pixel).
+    pub fn tile_rays(&self, tile: Tile) -> TileRays<'a> {
+        TileRays {
+            ctx: *self,
+            x0: tile.x0,
+            y0: tile.y0,
+            cols: (tile.x0..tile.x0 + tile.width)
+                .map(|px| self.camera.screen_x(px as f64 + 0.5))
+                .collect(),
+            rows: (tile.y0..tile.y0 + tile.height)
+                .map(|py| self.camera.screen_y(py as f64 + 0.5))
+                .collect(),
+        }
+    }
+
     /// Trace pixel `(px, py)` in full from the root ([`FrameContext::trace_ray`]).
     /// Does not record anything: pass the result to [`TileOut::put`].
     #[inline]
     pub fn trace_pixel(&self, px: u32, py: u32) -> PixelResult {
-        let ray = self.pixel_ray(px, py);
+        self.trace_pixel_ray(self.pixel_ray(px, py))
+    }
+
+    /// [`FrameContext::trace_pixel`] of a ray already made.
+    #[inline]
+    pub fn trace_pixel_ray(&self, ray: PixelRay) -> PixelResult {
         let mut stats = Stats::default();
         let hit = ray.index.as_ref().and_then(|r| self.trace_ray(r, &mut stats));
         PixelResult { ray, hit, stats }
@@ -449,11 +471,35 @@ impl<'a> FrameContext<'a> {
     /// Whether pixel `(px, py)`'s ray meets the scene box (the closed root
     /// cube) at some `t >= 0`: an *effective ray* of the paper's Table 1.
     pub fn is_effective(&self, px: u32, py: u32) -> bool {
-        let r = self.camera.ray(px, py);
-        let f = self.tree.frame();
-        let o = f.to_integer(r.origin());
-        let d = r.dir().map(|c| c * f.scale());
+        let (o, d) = self.camera.ray(px, py).in_frame(self.tree.frame());
         slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
+    }
+}
+
+/// The pixel rays of one tile ([`FrameContext::tile_rays`]).
+pub struct TileRays<'a> {
+    ctx: FrameContext<'a>,
+    x0: u32,
+    y0: u32,
+    cols: Vec<f64>,
+    rows: Vec<f64>,
+}
+
+impl TileRays<'_> {
+    /// The primary ray of pixel `(px, py)` of the tile, equal to
+    /// [`FrameContext::pixel_ray`].
+    ///
+    /// # Panics
+    /// If the pixel lies outside the tile.
+    #[inline]
+    pub fn pixel_ray(&self, px: u32, py: u32) -> PixelRay {
+        let sx = self.cols[(px - self.x0) as usize];
+        let sy = self.rows[(py - self.y0) as usize];
+        let world = self.ctx.camera.ray_at(sx, sy);
+        PixelRay {
+            world,
+            index: world.to_index(self.ctx.tree.frame()).ok(),
+        }
     }
 }
 
@@ -488,9 +534,10 @@ impl Schedule for FullSchedule {
     }
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
+        let rays = ctx.tile_rays(tile);
         for py in tile.y0..tile.y0 + tile.height {
             for px in tile.x0..tile.x0 + tile.width {
-                let res = ctx.trace_pixel(px, py);
+                let res = ctx.trace_pixel_ray(rays.pixel_ray(px, py));
                 out.put(ctx, px, py, &res, Provenance::Traced);
             }
         }

@@ -8,7 +8,8 @@ use octree_core::{
     Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, NormalEncoding, Sphere, Tree, Union, build,
 };
 use octree_render::{
-    Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render,
+    Camera, Coherence, CoherentSchedule, ExactSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading,
+    render,
 };
 use proptest::prelude::*;
 
@@ -101,7 +102,7 @@ fn exact_schedule_equals_full_tracing() {
     for (tree, cam) in [pole_scene(), spheres_scene()] {
         let full = frame(&tree, &cam, &FullSchedule, 2);
         for spacing in [2, 4, 8] {
-            let exact = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Exact, spacing, 0), 2);
+            let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), 2);
             assert_eq!(leaf_mismatches(&full, &exact), 0, "exact-{spacing}: leaves differ");
             assert_eq!(full.rgb, exact.rgb, "exact-{spacing}: image differs");
             assert!(
@@ -136,11 +137,11 @@ fn thin_pole_fools_the_papers_schedules_and_is_counted() {
 #[test]
 fn zero_colour_tolerance_is_no_colour_coherence() {
     let (tree, cam) = spheres_scene();
-    for kind in [Coherence::Linear, Coherence::Area, Coherence::Exact] {
+    for kind in [Coherence::Linear, Coherence::Area] {
         let a = frame(&tree, &cam, &CoherentSchedule::new(kind, 4, 0), 2);
         assert_eq!(a.stats.interpolated, 0, "{kind:?}");
     }
-    let exact = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Exact, 4, 0), 2);
+    let exact = frame(&tree, &cam, &ExactSchedule::new(4), 2);
     let full = frame(&tree, &cam, &FullSchedule, 2);
     assert_eq!(exact.rgb, full.rgb);
     let coloured = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Area, 4, 8), 2);
@@ -150,17 +151,22 @@ fn zero_colour_tolerance_is_no_colour_coherence() {
 #[test]
 fn coherent_frames_do_not_depend_on_threads_or_odd_sizes() {
     let (tree, cam) = spheres_scene();
-    for kind in [Coherence::Linear, Coherence::Area, Coherence::Exact] {
-        let s = CoherentSchedule::new(kind, 4, 6);
-        let one = frame(&tree, &cam, &s, 1);
+    let schedules: [Box<dyn Schedule>; 3] = [
+        Box::new(CoherentSchedule::new(Coherence::Linear, 4, 6)),
+        Box::new(CoherentSchedule::new(Coherence::Area, 4, 6)),
+        Box::new(ExactSchedule::new(4)),
+    ];
+    for s in &schedules {
+        let one = frame(&tree, &cam, s.as_ref(), 1);
         for t in [2, 4] {
-            let f = frame(&tree, &cam, &s, t);
-            assert_eq!(one.rgb, f.rgb, "{kind:?} with {t} threads");
+            let f = frame(&tree, &cam, s.as_ref(), t);
+            assert_eq!(one.rgb, f.rgb, "{} with {t} threads", s.name());
             assert_eq!(one.ids, f.ids);
         }
         assert!(
             one.how.iter().all(|h| *h != octree_render::Provenance::NotWritten),
-            "{kind:?} wrote every pixel"
+            "{} wrote every pixel",
+            s.name()
         );
     }
 }
@@ -216,7 +222,7 @@ proptest! {
             return Ok(());
         };
         let full = frame(&tree, &cam, &FullSchedule, 1);
-        let exact = frame(&tree, &cam, &CoherentSchedule::new(Coherence::Exact, spacing, 0), 1);
+        let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), 1);
         prop_assert_eq!(leaf_mismatches(&full, &exact), 0, "leaves differ");
         prop_assert_eq!(&full.rgb, &exact.rgb, "image differs");
         prop_assert_eq!(&full.depth, &exact.depth, "depths differ");

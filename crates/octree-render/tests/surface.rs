@@ -8,7 +8,8 @@ use octree_core::{
     Aabb, BoxSolid, BuildOptions, ChannelSpec, Form, NormalEncoding, Sphere, SurfaceEncoding, Tree, Union, build,
 };
 use octree_render::{
-    Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render,
+    Camera, Coherence, CoherentSchedule, ExactSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading,
+    render,
 };
 
 const BALLS: [([f64; 3], f64); 3] = [([-1.5, 1.0, 0.0], 1.0), ([1.2, 0.7, 0.8], 0.7), ([0.3, 0.5, -1.6], 0.5)];
@@ -57,13 +58,7 @@ fn exact_schedule_equals_full_tracing_with_refinement() {
     let (tree, cam) = scene();
     let full = frame(&tree, &cam, &FullSchedule, 2, true);
     for (spacing, threads) in [(4, 1), (8, 2), (8, 3)] {
-        let exact = frame(
-            &tree,
-            &cam,
-            &CoherentSchedule::new(Coherence::Exact, spacing, 0),
-            threads,
-            true,
-        );
+        let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), threads, true);
         assert_eq!(full.ids, exact.ids, "exact-{spacing}: leaves differ");
         assert_eq!(full.rgb, exact.rgb, "exact-{spacing}: image differs");
         assert_eq!(full.depth, exact.depth, "exact-{spacing}: depths differ");
@@ -87,7 +82,7 @@ fn refinement_off_is_the_tree_without_the_channel() {
     plain.set_surface(None).unwrap();
     for s in [
         &FullSchedule as &dyn Schedule,
-        &CoherentSchedule::new(Coherence::Exact, 8, 0),
+        &ExactSchedule::new(8),
         &CoherentSchedule::new(Coherence::Area, 4, 0),
     ] {
         let off = frame(&tree, &cam, s, 2, false);

@@ -84,13 +84,21 @@ impl WorldRay {
         self.dir
     }
 
+    /// Origin and direction in a tree's integer frame, not rounded (same
+    /// parameter `t`): the one world-to-integer conversion of rays, used by
+    /// [`WorldRay::to_index`] and by everything that reasons about a pixel's
+    /// ray in the frame (effective rays, the exact schedule's cones).
+    #[inline]
+    pub fn in_frame(&self, frame: &Frame) -> ([f64; 3], [f64; 3]) {
+        (frame.to_integer(self.origin), frame.dir_to_integer(self.dir))
+    }
+
     /// The same ray in a tree's integer frame (same parameter `t`).
     ///
     /// # Errors
     /// `ZeroDirection` when the scaled direction underflows to zero.
     pub fn to_index(&self, frame: &Frame) -> Result<IndexRay, RayError> {
-        let o = frame.to_integer(self.origin);
-        let d = self.dir.map(|c| c * frame.scale());
+        let (o, d) = self.in_frame(frame);
         // Scaling a valid ray can only overflow or underflow.
         if o.iter().chain(d.iter()).any(|c| !c.is_finite()) || d.iter().all(|&c| c == 0.0) {
             return IndexRay::from_float(o, d);

@@ -9,8 +9,8 @@ use std::time::Instant;
 
 use octree_core::{ColourFilter, Form, NodeKind, ROOT_EDGE, Tree};
 use octree_render::{
-    Camera, Coherence, CoherentSchedule, FrameContext, FullSchedule, LodSchedule, MISS, PixelResult, Provenance,
-    RenderOptions, RenderedFrame, Schedule, Shading, Tile, TileOut, compare, render, render_direct,
+    Camera, Coherence, CoherentSchedule, ExactSchedule, FrameContext, FullSchedule, LodSchedule, MISS, PixelResult,
+    Provenance, RenderOptions, RenderedFrame, Schedule, Shading, Tile, TileOut, compare, render, render_direct,
 };
 use octree_scene::Scene;
 use octree_trace::Stats;
@@ -71,11 +71,7 @@ pub fn renderer(key: &str, spacing: u32, tolerance: u8) -> Renderer {
         "area+colour" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Area, spacing, tolerance))),
         // The exact schedule's blocks are its own parameter (not the paper's
         // reference spacing): its default.
-        "exact" => Renderer::Traced(Box::new(CoherentSchedule::new(
-            Coherence::Exact,
-            Coherence::Exact.default_spacing(),
-            0,
-        ))),
+        "exact" => Renderer::Traced(Box::new(ExactSchedule::default())),
         "direct" => Renderer::Direct,
         "float" => Renderer::Traced(Box::new(FloatSchedule)),
         other => unreachable!("unknown column {other}"),

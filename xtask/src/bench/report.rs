@@ -452,7 +452,7 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
         st.height,
         st.reps,
         st.spacing,
-        octree_render::Coherence::Exact.default_spacing(),
+        octree_render::EXACT_BLOCK,
         st.colour_tolerance
     );
     let _ = writeln!(s, "- Command: `{}`\n", st.command);

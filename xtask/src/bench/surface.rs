@@ -26,9 +26,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use octree_core::{Form, Tree};
-use octree_render::{
-    Camera, Coherence, CoherentSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render,
-};
+use octree_render::{Camera, ExactSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render};
 use octree_scene::{Scene, Source};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -190,7 +188,7 @@ fn measure(root: &Path, name: &str, path: &Path, depth: u8, a: &Args) -> anyhow:
     let reference = Reference::of(root, path, &scene, &tree)?;
 
     let full = FullSchedule;
-    let exact = CoherentSchedule::new(Coherence::Exact, octree_render::EXACT_BLOCK, 0);
+    let exact = ExactSchedule::new(octree_render::EXACT_BLOCK);
     let runs: [(&dyn Schedule, bool); 4] = [(&full, false), (&full, true), (&exact, false), (&exact, true)];
     let mut best = [f64::INFINITY; 4];
     let mut frames: Vec<Option<RenderedFrame>> = vec![None, None, None, None];
