@@ -37,6 +37,7 @@ def load(path):
 
 ref = load(os.path.join(runs, "reference.json"))
 info = load(os.path.join(runs, "octant-info.json"))
+info_surface = load(os.path.join(runs, "octant-surface-info.json"))
 errors = {e["renderer"]: e for e in lines(os.path.join(runs, "errors.jsonl"))}
 with open(os.path.join(runs, "machine.txt")) as f:
     machine = f.read()
@@ -54,9 +55,12 @@ for path in sorted(glob.glob(os.path.join(runs, "r*-*.json*"))):
     else:
         rec = load(path)
         fr = rec["frame"]
-        key = ("octant", fr["schedule"], fr["threads"])
+        # The mode from the file name: the schedule, `+surface` with the
+        # surface channel.
+        mode = re.match(r"r\d+-octant-(.+)-t\d+\.json$", os.path.basename(path)).group(1)
+        key = ("octant+surface" if mode.endswith("+surface") else "octant", mode, fr["threads"])
         frames.setdefault(key, []).append((rnd, fr["seconds"], fr["hits"]))
-        meta["octant"] = rec
+        meta[key[0]] = rec
 
 w, h = meta["embree"]["width"], meta["embree"]["height"]
 pixels = w * h
@@ -64,6 +68,10 @@ n = meta["embree"]["n"]
 MB = 1e6
 memory = {
     "octant": (info["memory"]["total"], f"{info['memory']['total'] / MB:.1f} tree"),
+    "octant+surface": (
+        info_surface["memory"]["total"],
+        f"{info_surface['memory']['total'] / MB:.1f} tree (surface {info_surface['memory']['surface'] / MB:.1f})",
+    ),
     "embree": (
         meta["embree"]["mesh_bytes"] + meta["embree"]["embree_bytes"],
         f"{meta['embree']['mesh_bytes'] / MB:.1f} mesh + {meta['embree']['embree_bytes'] / MB:.1f} BVH",
@@ -73,6 +81,8 @@ memory = {
 rows = [
     ("octant", "full", "Octant `--schedule full`", "octant-full"),
     ("octant", "exact", "Octant `--schedule exact`", "octant-exact"),
+    ("octant+surface", "full+surface", "Octant full, surface channel", "octant-full+surface"),
+    ("octant+surface", "exact+surface", "Octant exact, surface channel", "octant-exact+surface"),
     ("embree", "x1", "Embree `rtcIntersect1`", "embree-x1"),
     ("embree", "x8", "Embree `rtcIntersect8` (4x2)", "embree-x8"),
     ("embree", "x16", "Embree `rtcIntersect16` (4x4)", "embree-x16"),
@@ -114,6 +124,8 @@ for t in threads:
             failures.append(f"{label}, {t} threads: the hit count changed between rounds")
         if abs(hits / pixels - ref["hits"] / ref["rays"]) > 0.02:
             failures.append(f"{label}, {t} threads: hit fraction {hits / pixels:.4f}, reference {ref['hits'] / ref['rays']:.4f}")
+        # Voxel hits are off by about a voxel; the surface planes, meshes
+        # and level sets by a small fraction of one.
         limit = 3.0 if r == "octant" else 0.1
         if not e["p50"] < limit:
             failures.append(f"{label}, {t} threads: median depth error {e['p50']} voxels (expected < {limit})")
@@ -128,7 +140,9 @@ for _, _, label, dname in rows:
     for t in threads[1:]:
         if not same(f"{dname}-t{threads[0]}", f"{dname}-t{t}"):
             failures.append(f"{label}: depth at {t} threads differs from {threads[0]} thread(s)")
-exact_equals_full = same(f"octant-exact-t{threads[0]}", f"octant-full-t{threads[0]}")
+exact_equals_full = same(f"octant-exact-t{threads[0]}", f"octant-full-t{threads[0]}") and same(
+    f"octant-exact+surface-t{threads[0]}", f"octant-full+surface-t{threads[0]}"
+)
 packets_equal_x1 = {m: same(f"embree-{m}-t{threads[0]}", f"embree-x1-t{threads[0]}") for m in ("x8", "x16")}
 
 head = (
