@@ -142,11 +142,13 @@ pub fn frame(
     sh: &Shading,
     threads: usize,
 ) -> anyhow::Result<(RenderedFrame, Option<f64>)> {
+    // A tree with the surface channel is rendered on its planes (the sweep's
+    // `+surface` points); without the channel this changes nothing.
     let opts = RenderOptions {
         threads,
         want_depth: true,
         want_ids: true,
-        surface: false,
+        surface: true,
     };
     Ok(match r {
         Renderer::Traced(s) if threads == 1 => {
@@ -568,6 +570,9 @@ pub struct SweepPoint {
 
 /// The schedules of the sweep.
 pub const SWEEP_KEYS: [&str; 4] = ["full", "area", "area+colour", "exact"];
+/// The schedules of the sweep run again on the tree with the surface
+/// channel (hits on its planes).
+pub const SURFACE_KEYS: [&str; 2] = ["full+surface", "exact+surface"];
 
 /// One depth of the sweep: the [`SWEEP_KEYS`] schedules, then view-dependent
 /// rendering (`LodSchedule`) at each of `lod` thresholds (pixels) on the
@@ -615,6 +620,33 @@ pub fn sweep_depth(
             full = Some(f);
         }
     }
+    // The same depth with the sub-voxel surface channel: full tracing and
+    // the exact schedule on the planes, errors against the same spheres.
+    (s.progress)("surface channel");
+    let mut def = serde_json::to_value(scene.def())?;
+    super::config::set_path(&mut def, "channels.surface", serde_json::json!("Plane8"))?;
+    let surfaced = Scene::from_def(serde_json::from_value(def)?, scene.file()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (stree, sbuild) = build(&surfaced, s.threads, surfaced.form())?;
+    let full_frame = full.as_ref().expect("full tracing ran first");
+    for key in SURFACE_KEYS {
+        (s.progress)(key);
+        let r = renderer(key.trim_end_matches("+surface"), s.spacing, s.tolerance);
+        let (f, one) = timed(&r, &stree, &cam, &sh, 1, s.reps, None)?;
+        let e = error(full_frame, &f, voxel)?;
+        out.push(SweepPoint {
+            depth: stree.depth(),
+            boundary_voxels: bv,
+            build_seconds: sbuild,
+            key: key.to_string(),
+            voxel_world: voxel,
+            one,
+            nodes_per_ray: f.stats.nodes_per_ray,
+            surface: surface_error(&f, hits, s.exact.expect("the sweep has exact spheres"), &cam, voxel),
+            leaf_mismatch_pct: e.leaf_mismatch_pct,
+            psnr_db: e.psnr_db,
+        });
+    }
+    drop(stree);
     if lod.is_empty() && max_depths.is_empty() {
         return Ok(out);
     }

@@ -714,6 +714,27 @@ fn write_plot(out: &Path, o: &SweepOutcome) -> anyhow::Result<()> {
             .collect(),
     };
     for extra in [
+        series_of(
+            "full+surface",
+            "#17becf",
+            false,
+            |s| s.p50,
+            "full, surface channel, median".into(),
+        ),
+        series_of(
+            "full+surface",
+            "#17becf",
+            true,
+            |s| s.p99,
+            "full, surface channel, p99".into(),
+        ),
+        series_of(
+            "exact+surface",
+            "#bcbd22",
+            false,
+            |s| s.p50,
+            "exact, surface channel, median".into(),
+        ),
         labelled("LOD at the last depth, median", "#ff7f0e", "lod ", &|r| r.to_string()),
         labelled(
             "max depth (truncated last depth), median",

@@ -729,6 +729,9 @@ pub fn to_markdown(run: &Run, baseline_text: Option<&str>) -> String {
                      includes the aggregates. `max-depth D`: the last depth's tree truncated to D \
                      (`--max-depth`), full tracing; its leaf-mismatch column counts hit against miss only \
                      (a truncated tree numbers its leaves anew), its depth column is D. \
+                     `full+surface`, `exact+surface`: the same depth built with the sub-voxel surface \
+                     channel (`channels.surface: Some(Plane8)`), hits on its planes; their leaf-mismatch \
+                     column is against voxel-hit full tracing (a ray that passes a clipped voxel counts). \
                      Plot: `speed-vs-error.svg`.\n",
                     sw.scene.as_deref().unwrap_or("?"),
                     sw.exact.as_deref().unwrap_or("?")
