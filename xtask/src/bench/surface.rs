@@ -11,6 +11,9 @@
 //!   that skips cells whose eight corners lie on one side (trilinear values
 //!   stay between them), marching the others at 1/16 of a sample spacing
 //!   and bisecting the first sign change (60 halvings);
+//!   the same for the trilinear interpolant of a volume's own samples
+//!   (`mri`: the NIfTI fixture; `ct`: the CT phantom), the isosurface
+//!   solid's definition;
 //! - **molecules and spheres**: the exact first hit of the balls.
 //!
 //! Errors are along the ray in voxels of the scene's depth (for iso512 at
@@ -42,7 +45,7 @@ The sub-voxel surface channel's depth error and silhouette mismatches
 against each scene's exact surface, with and without it, beside frame time
 (1 thread, full and exact schedules) and memory per boundary voxel.
 
-  --scenes LIST   comma-separated: iso512, molecule (default both)
+  --scenes LIST   comma-separated: iso512, molecule, mri, ct (default iso512,molecule)
   --depths LIST   comma-separated depths (default 8,9,10)
   --reps N        timed repetitions per frame, fastest kept (default 3)
   --quick         iso512 at 128 samples, depths 6,7, 400x300, one repetition";
@@ -124,7 +127,9 @@ pub fn run(args: &[&str]) -> anyhow::Result<()> {
         let file = match name.as_str() {
             "iso512" => "fixtures/scenes/iso512.ron",
             "molecule" => "fixtures/scenes/molecule.ron",
-            other => bail!("--scenes: unknown scene `{other}` (iso512, molecule)"),
+            "mri" => "fixtures/scenes/mri.ron",
+            "ct" => "fixtures/scenes/ct.ron",
+            other => bail!("--scenes: unknown scene `{other}` (iso512, molecule, mri, ct)"),
         };
         for &d in &a.depths {
             eprintln!("surface-error: {name} depth {d}");
@@ -320,24 +325,59 @@ fn table(rows: &[Row]) -> String {
 
 /// A scene's exact surface, for first hits along world rays.
 enum Reference {
-    /// The trilinear interpolant of the blobs samples.
-    Trilinear { n: usize, v: Vec<f32>, iso: f64 },
+    /// The trilinear interpolant of a grid of samples (the isosurface
+    /// solid's own definition, `octree_sources::field`).
+    Trilinear(Samples),
     /// The exact balls.
     Balls(spheres::Exact),
 }
 
+/// A grid of samples and its solid side: `sign * (value - iso) > 0`.
+struct Samples {
+    dims: [usize; 3],
+    origin: [f64; 3],
+    spacing: [f64; 3],
+    v: Vec<f32>,
+    iso: f64,
+    sign: f64,
+}
+
+impl Samples {
+    fn of(g: &octree_sources::field::Grid, iso: f64, side: octree_scene::SideDef) -> Samples {
+        Samples {
+            dims: g.dims(),
+            origin: g.origin(),
+            spacing: g.spacing(),
+            v: g.values().to_vec(),
+            iso,
+            sign: if side == octree_scene::SideDef::Below { -1.0 } else { 1.0 },
+        }
+    }
+}
+
 impl Reference {
     fn of(root: &Path, path: &Path, scene: &Scene, tree: &Tree) -> anyhow::Result<Reference> {
-        if let Source::Blobs(b) = &scene.def().source {
-            let g = octree_sources::blobs::blobs(b.samples);
-            return Ok(Reference::Trilinear {
-                n: b.samples,
-                v: g.values().to_vec(),
-                iso: b.iso,
-            });
+        let dir = path.parent().unwrap_or(root);
+        match &scene.def().source {
+            Source::Blobs(b) => {
+                let g = octree_sources::blobs::blobs(b.samples);
+                return Ok(Reference::Trilinear(Samples::of(&g, b.iso, octree_scene::SideDef::Above)));
+            }
+            Source::CtPhantom(c) if c.clip.is_none() => {
+                let g = octree_sources::phantom::ct_phantom(c.samples);
+                return Ok(Reference::Trilinear(Samples::of(&g, c.iso, c.side)));
+            }
+            Source::Volume(v) if v.clip.is_none() => {
+                if let octree_scene::VolumeFile::Nifti(p) = &v.file {
+                    let vol = octree_sources::nifti::read_nifti(dir.join(p)).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    if vol.grid.mask().is_none() {
+                        return Ok(Reference::Trilinear(Samples::of(&vol.grid, v.iso, v.side)));
+                    }
+                }
+            }
+            _ => {}
         }
         let v = serde_json::to_value(&scene.def().source)?;
-        let dir = path.parent().unwrap_or(root);
         match spheres::from_scene(&v, dir, root).map_err(anyhow::Error::msg)? {
             Some(e) if e.matches_tree(tree, 64) => Ok(Reference::Balls(e)),
             _ => bail!("{}: no exact surface known for this scene", path.display()),
@@ -347,38 +387,39 @@ impl Reference {
     fn first_hit(&self, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
         match self {
             Reference::Balls(e) => e.first_hit(o, d).map(|h| h.t),
-            Reference::Trilinear { n, v, iso } => trilinear_hit(*n, v, *iso, o, d),
+            Reference::Trilinear(g) => trilinear_hit(g, o, d),
         }
     }
 }
 
-/// The first `t >= 0` where the trilinear interpolant of the `n^3` samples
-/// at `(i, j, k) / n` exceeds `iso` along `o + t d` (world units).
-fn trilinear_hit(n: usize, v: &[f32], iso: f64, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
-    let s = n as f64;
-    // Grid coordinates: sample i at u = i.
-    let (go, gd) = (o.map(|c| c * s), d.map(|c| c * s));
-    let hi = (n - 1) as f64;
-    // The ray's span inside the sample box [0, n-1]^3.
+/// The first `t >= 0` where the trilinear interpolant of the samples is on
+/// the solid side along `o + t d` (world units).
+fn trilinear_hit(g: &Samples, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
+    let dims = g.dims;
+    // Grid coordinates: sample i at u = i; the same `t`.
+    let go = [0, 1, 2].map(|a| (o[a] - g.origin[a]) / g.spacing[a]);
+    let gd = [0, 1, 2].map(|a| d[a] / g.spacing[a]);
+    let hi = dims.map(|n| (n - 1) as f64);
+    // The ray's span inside the sample box.
     let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
     for a in 0..3 {
         if gd[a] == 0.0 {
-            if go[a] < 0.0 || go[a] > hi {
+            if go[a] < 0.0 || go[a] > hi[a] {
                 return None;
             }
             continue;
         }
-        let (x, y) = ((0.0 - go[a]) / gd[a], (hi - go[a]) / gd[a]);
+        let (x, y) = ((0.0 - go[a]) / gd[a], (hi[a] - go[a]) / gd[a]);
         t0 = t0.max(x.min(y));
         t1 = t1.min(x.max(y));
     }
     if t0 > t1 {
         return None;
     }
-    let at = |i: usize, j: usize, k: usize| v[i + n * (j + n * k)] as f64;
+    let at = |i: usize, j: usize, k: usize| g.sign * (g.v[i + dims[0] * (j + dims[1] * k)] as f64 - g.iso);
     let f = |t: f64| -> f64 {
-        let u = [0, 1, 2].map(|a| (go[a] + t * gd[a]).clamp(0.0, hi));
-        let c = u.map(|x| (x.floor() as usize).min(n - 2));
+        let u = [0, 1, 2].map(|a| (go[a] + t * gd[a]).clamp(0.0, hi[a]));
+        let c = [0, 1, 2].map(|a| (u[a].floor() as usize).min(dims[a] - 2));
         let w = [0, 1, 2].map(|a| u[a] - c[a] as f64);
         let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
         let (x, y, z) = (c[0], c[1], c[2]);
@@ -386,16 +427,17 @@ fn trilinear_hit(n: usize, v: &[f32], iso: f64, o: [f64; 3], d: [f64; 3]) -> Opt
         let x10 = lerp(at(x, y + 1, z), at(x + 1, y + 1, z), w[0]);
         let x01 = lerp(at(x, y, z + 1), at(x + 1, y, z + 1), w[0]);
         let x11 = lerp(at(x, y + 1, z + 1), at(x + 1, y + 1, z + 1), w[0]);
-        lerp(lerp(x00, x10, w[1]), lerp(x01, x11, w[1]), w[2]) - iso
+        lerp(lerp(x00, x10, w[1]), lerp(x01, x11, w[1]), w[2])
     };
-    // Walk the sample cells (Amanatides-Woo) from t0.
+    // Walk the sample cells (Amanatides-Woo) from t0; a step of 1/16 of the
+    // smallest spacing in grid units.
     let len = (gd[0] * gd[0] + gd[1] * gd[1] + gd[2] * gd[2]).sqrt();
     let step_t = 1.0 / 16.0 / len;
-    let p = [0, 1, 2].map(|a| (go[a] + t0 * gd[a]).clamp(0.0, hi));
-    let mut cell = p.map(|x| (x.floor() as i64).min(n as i64 - 2));
+    let p = [0, 1, 2].map(|a| (go[a] + t0 * gd[a]).clamp(0.0, hi[a]));
+    let mut cell = [0, 1, 2].map(|a| (p[a].floor() as i64).min(dims[a] as i64 - 2));
     let dir_step = gd.map(|c| if c > 0.0 { 1i64 } else { -1 });
-    let mut next = [0.0f64; 3];
     let delta = gd.map(|c| if c == 0.0 { f64::INFINITY } else { 1.0 / c.abs() });
+    let mut next = [0.0f64; 3];
     for a in 0..3 {
         next[a] = if gd[a] == 0.0 {
             f64::INFINITY
@@ -418,17 +460,16 @@ fn trilinear_hit(n: usize, v: &[f32], iso: f64, o: [f64; 3], d: [f64; 3]) -> Opt
             at(x, y + 1, z + 1),
             at(x + 1, y + 1, z + 1),
         ];
-        if corners.iter().any(|&c| c > iso) {
-            // March the cell's span at 1/16 of a spacing.
+        // Trilinear values stay between the corners': a cell with no
+        // corner on the solid side holds no crossing.
+        if corners.iter().any(|&c| c > 0.0) {
             let mut ta = tc;
-            let mut fa = f(ta);
-            if fa > 0.0 {
+            if f(ta) > 0.0 {
                 return Some(ta);
             }
             while ta < t_exit {
                 let tb = (ta + step_t).min(t_exit);
-                let fb = f(tb);
-                if fb > 0.0 {
+                if f(tb) > 0.0 {
                     let (mut lo, mut hi_t) = (ta, tb);
                     for _ in 0..60 {
                         let m = 0.5 * (lo + hi_t);
@@ -437,16 +478,14 @@ fn trilinear_hit(n: usize, v: &[f32], iso: f64, o: [f64; 3], d: [f64; 3]) -> Opt
                     return Some(hi_t);
                 }
                 ta = tb;
-                fa = fb;
             }
-            let _ = fa;
         }
         if t_exit >= t1 {
             return None;
         }
         let a = (0..3).min_by(|&i, &j| next[i].total_cmp(&next[j])).expect("three axes");
         cell[a] += dir_step[a];
-        if cell[a] < 0 || cell[a] > n as i64 - 2 {
+        if cell[a] < 0 || cell[a] > dims[a] as i64 - 2 {
             return None;
         }
         tc = next[a];
