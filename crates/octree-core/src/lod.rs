@@ -260,6 +260,22 @@ impl Tree {
         if depth >= self.depth() {
             return self.clone();
         }
+        if self.root() != Root::Node {
+            // An empty or one-leaf tree is the same tree at any depth, but it
+            // must say the depth asked for (a progressive level is checked
+            // against its index's depth).
+            let mut t = Tree::from_bfs(
+                self.form(),
+                depth,
+                *self.frame(),
+                self.root(),
+                &[],
+                self.channels().clone(),
+            )
+            .expect("an empty or leaf root is valid at every depth");
+            t.set_aggregates(self.aggregates().cloned());
+            return t;
+        }
         let owned;
         let agg = match self.aggregates() {
             Some(a) => a,
@@ -271,9 +287,6 @@ impl Tree {
         let depths = node_depths(self);
         // Breadth-first order is by depth, so the kept nodes are a prefix.
         let n_keep = depths.iter().take_while(|&&d| d < depth).count();
-        if self.root() != Root::Node {
-            return self.clone();
-        }
         if n_keep == 0 {
             // depth 0: the root node becomes one leaf.
             let mut t = self.tree_from_picks(0, Root::Leaf(NodeKind::BoundaryVoxel), &[], &[Pick::Node(0)], agg);

@@ -126,6 +126,16 @@ impl Tree {
             .find(|l| l.depth <= depth)
             .copied()
             .unwrap_or(levels[0]);
+        // Every other level's header (84 bytes each) is read and checked:
+        // its CRC, and that it records the index's depth and length. Their
+        // sections are not read (that would read the whole file); `Tree::load`
+        // checks every CRC of every level.
+        for l in levels.iter().filter(|l| l.offset != level.offset) {
+            let mut head = vec![0u8; (crate::storage::HEADER_LEN as u64).min(l.len) as usize];
+            f.seek(SeekFrom::Start(l.offset)).map_err(|e| at(Error::from(e)))?;
+            f.read_exact(&mut head).map_err(|e| at(Error::from(e)))?;
+            check_level_header(&head, *l).map_err(at)?;
+        }
         f.seek(SeekFrom::Start(level.offset)).map_err(|e| at(Error::from(e)))?;
         let mut img = vec![0u8; level.len as usize];
         f.read_exact(&mut img).map_err(|e| at(Error::from(e)))?;
@@ -172,6 +182,35 @@ fn read_level(img: &[u8], level: Level) -> Result<Tree, Error> {
     Ok(t)
 }
 
+/// A level's header (its first bytes, at most [`crate::storage::HEADER_LEN`])
+/// checked, and its depth and length equal to the index's. Errors name the
+/// level.
+fn check_level_header(head: &[u8], level: Level) -> Result<(), Error> {
+    let name = format!("level {}", level.depth);
+    let (depth, len) = crate::storage::check_header(head).map_err(|e| in_level(e, &name))?;
+    if depth != level.depth || len != level.len {
+        return Err(Error::corrupt(
+            name,
+            format!(
+                "holds a tree of depth {depth} in {len} bytes where the index says depth {} in {}",
+                level.depth, level.len
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `e` with the level it is in: a checksum names the level's section.
+fn in_level(e: Error, name: &str) -> Error {
+    match e.kind() {
+        ErrorKind::Checksum { section } => Error::new(ErrorKind::Checksum {
+            section: format!("{section} of {name}"),
+        }),
+        ErrorKind::Corrupt { field, reason } => Error::corrupt(format!("{field} of {name}"), reason.clone()),
+        _ => e,
+    }
+}
+
 /// Whether `bytes` start like a progressive file.
 pub fn is_progressive(bytes: &[u8]) -> bool {
     bytes.starts_with(&PROGRESSIVE_MAGIC)
@@ -182,8 +221,16 @@ pub(crate) fn last_level(bytes: &[u8]) -> Result<Tree, Error> {
     let mut cur = std::io::Cursor::new(bytes);
     cur.set_position(8);
     let levels = read_index(&mut cur, bytes.len() as u64)?;
-    let l = levels[levels.len() - 1];
-    read_level(&bytes[l.offset as usize..(l.offset + l.len) as usize], l)
+    let slice = |l: &Level| &bytes[l.offset as usize..(l.offset + l.len) as usize];
+    // Every coarser level is checked too (header, lengths, every section's
+    // CRC; nothing decompressed), so damage anywhere in the file is found.
+    let (last, coarser) = levels.split_last().expect("at least one level");
+    for l in coarser {
+        let img = slice(l);
+        check_level_header(img, *l)?;
+        crate::storage::check_crcs(img).map_err(|e| in_level(e, &format!("level {}", l.depth)))?;
+    }
+    read_level(slice(last), *last)
 }
 
 fn read_up_to(f: &mut impl Read, buf: &mut [u8]) -> Result<usize, Error> {

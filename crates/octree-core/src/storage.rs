@@ -727,6 +727,26 @@ fn sync_dir(dir: &Path) {
 
 /// A version-1 image only (the progressive container's levels).
 pub(crate) fn decode(bytes: &[u8]) -> Result<Tree, Error> {
+    let (layout, raw) = check_image(bytes)?;
+    inflate_image(layout, raw)
+}
+
+/// The header of a version-1 image, checked (magic, version, CRC, fields):
+/// its tree depth and the file length it records. `bytes` may be just the
+/// first [`HEADER_LEN`] bytes (the progressive reader checks every level's
+/// header this way without reading the level).
+pub(crate) fn check_header(bytes: &[u8]) -> Result<(u8, u64), Error> {
+    let (layout, _, file_len, _) = read_header(bytes)?;
+    Ok((layout.depth, file_len))
+}
+
+/// Check a version-1 image as [`decode`] does but without decompressing
+/// anything: header, lengths, every section's CRC and zstd frame headers.
+pub(crate) fn check_crcs(bytes: &[u8]) -> Result<(), Error> {
+    check_image(bytes).map(|_| ())
+}
+
+fn read_header(bytes: &[u8]) -> Result<(Layout, u8, u64, Reader<'_>), Error> {
     let mut r = Reader::new(bytes);
     if bytes.len() < MAGIC.len() {
         return Err(if MAGIC.starts_with(bytes) {
@@ -752,6 +772,15 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Tree, Error> {
     let (layout, n_sections, file_len) = Layout::read(&mut r)?;
     r.u32("header checksum")?;
     debug_assert_eq!(r.pos, HEADER_LEN);
+    Ok((layout, n_sections, file_len, r))
+}
+
+/// Everything of a version-1 image checked but the content of its sections:
+/// header, file length, section count, and every section's framing, CRC,
+/// id, lengths and zstd frame headers. Nothing is decompressed; cost: one
+/// CRC pass over the bytes.
+fn check_image(bytes: &[u8]) -> Result<(Layout, Vec<RawSection<'_>>), Error> {
+    let (layout, n_sections, file_len, mut r) = read_header(bytes)?;
     let len = bytes.len() as u64;
     if file_len > len {
         return Err(truncated(&format!("the sections ({len} of {file_len} bytes present)")));
@@ -776,34 +805,48 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Tree, Error> {
         ));
     }
 
-    let mut zd = zstd::bulk::Decompressor::new().map_err(|e| Error::corrupt("zstd", e.to_string()))?;
-    let mut payloads = Vec::with_capacity(expected.len());
+    // Every section's framing and CRC is checked before anything is
+    // decompressed; then the masks are decoded and must name exactly the
+    // header's leaf count before any channel (sized by that count) is.
+    let mut raw = Vec::with_capacity(expected.len() + 1);
     for &(id, want_len) in &expected {
-        payloads.push(read_section(&mut r, &mut zd, id, want_len)?);
+        raw.push(read_section(&mut r, id, want_len)?);
     }
-    let agg_payload = if with_aggregates {
+    if with_aggregates {
         // At most 16 bytes per node, and nodes are bounded by the header
-        // check; `read_section` bounds the buffer by the stored bytes too.
-        Some(read_section(
-            &mut r,
-            &mut zd,
-            SectionId::Aggregates,
-            layout.aggregates_len(),
-        )?)
-    } else {
-        None
-    };
+        // check; `inflate` bounds the buffer by what the data yields too.
+        raw.push(read_section(&mut r, SectionId::Aggregates, layout.aggregates_len())?);
+    }
     if r.remaining() != 0 {
         return Err(Error::corrupt(
             "file length",
             format!("{} bytes after the last section", r.remaining()),
         ));
     }
+    Ok((layout, raw))
+}
+
+/// Decompress and decode the sections [`check_image`] checked.
+fn inflate_image(layout: Layout, raw: Vec<RawSection<'_>>) -> Result<Tree, Error> {
+    let n_channel_sections = layout.sections().len() - 1;
+    let mut raw = raw.into_iter();
+    let mask_section = raw.next().expect("MASK is always the first section");
+    let n_nodes = layout.n_nodes as usize;
+    let mask_bytes = inflate(&mask_section, mask_prefix_check(n_nodes, layout.depth))?;
+    let masks = decode_masks(&mask_bytes);
+    drop(mask_bytes);
+    let order = LeafOrder::of(layout.root, &masks, layout.n_leaves as usize)?;
+    let mut payloads = Vec::with_capacity(n_channel_sections);
+    for s in raw.by_ref().take(n_channel_sections) {
+        payloads.push(inflate(&s, |_: &[u8], _| Ok(()))?);
+    }
+    let agg_payload = match raw.next() {
+        Some(s) => Some(inflate(&s, |_: &[u8], _| Ok(()))?),
+        None => None,
+    };
 
     let mut payloads = payloads.into_iter();
     let mut next = || payloads.next().unwrap_or_default();
-    let masks = decode_masks(&next());
-    let order = LeafOrder::of(layout.root, &masks, layout.n_leaves as usize)?;
     let mut channels = Channels::default();
     if let Some(enc) = layout.normal {
         channels.normal = Some(decode_normals(enc, &next(), &order));
@@ -896,15 +939,64 @@ fn decode_aggregates(layout: &Layout, b: &[u8]) -> Result<Aggregates, Error> {
     Ok(Aggregates::from_parts(filter, coverage.to_vec(), normal, colour))
 }
 
-/// Read, check and decompress one section whose decoded length must be
-/// `want_len`. The CRC is checked before the header's meaning, so any
-/// damage to a section reads as a checksum error.
-fn read_section(
-    r: &mut Reader<'_>,
-    zd: &mut zstd::bulk::Decompressor<'_>,
+/// The checks on the node masks that can be made while they decode (the
+/// first two byte planes: child masks, then leaf masks), so that masks that
+/// cannot be a tree are rejected after the first bytes that show it, not
+/// after gigabytes: every node has a child; each leaf mask lies within its
+/// child mask; node `i` is a child of an earlier node (breadth-first
+/// order); no more nodes than the header's `n_nodes`; and no intermediate
+/// node below `depth - 1`. `Tree::from_bfs` checks all of this again (and
+/// more) on the whole tree; these are a subset, so no valid file fails here.
+fn mask_prefix_check(n_nodes: usize, depth: u8) -> impl FnMut(&[u8], usize) -> Result<(), Error> {
+    let depth = depth as usize;
+    let (mut reached, mut level, mut level_end) = (1usize, 0usize, 1usize);
+    move |done, from| {
+        let bad = |i: usize, why: &str| Err(Error::corrupt("tree", format!("node {i}: {why}")));
+        for (i, &child) in done.iter().enumerate().take(n_nodes).skip(from) {
+            if child == 0 {
+                return bad(i, "masks do not nest or the node is empty");
+            }
+        }
+        for k in from.max(n_nodes)..done.len().min(2 * n_nodes) {
+            let i = k - n_nodes;
+            let (child, leaf) = (done[i], done[k]);
+            if i == level_end {
+                level += 1;
+                level_end = reached;
+            }
+            if i >= reached {
+                return bad(i, "not a child of an earlier node (breadth-first order)");
+            }
+            if leaf & !child != 0 {
+                return bad(i, "masks do not nest or the node is empty");
+            }
+            let inner = (child & !leaf).count_ones() as usize;
+            if inner > 0 && level + 2 > depth {
+                return bad(i, &format!("has child nodes below the depth limit {depth}"));
+            }
+            reached += inner;
+            if reached > n_nodes {
+                return bad(i, &format!("its children pass the header's {n_nodes} nodes"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One section whose framing and CRC have been checked, not yet
+/// decompressed.
+struct RawSection<'a> {
     id: SectionId,
+    /// The decoded length the header's counts call for.
     want_len: u64,
-) -> Result<Vec<u8>, Error> {
+    /// The zstd bytes.
+    stored: &'a [u8],
+}
+
+/// Read and check one section whose decoded length must be `want_len`,
+/// without decompressing it. The CRC is checked before the header's
+/// meaning, so any damage to a section reads as a checksum error.
+fn read_section<'a>(r: &mut Reader<'a>, id: SectionId, want_len: u64) -> Result<RawSection<'a>, Error> {
     let name = id.name();
     let head = r.take(SECTION_HEADER_LEN, &format!("the header of section {name}"))?;
     let (tag, rest) = head.split_at(4);
@@ -940,18 +1032,100 @@ fn read_section(
             format!("{stored_len} zstd bytes cannot decode to {want_len}"),
         ));
     }
-    // `want_len` is within MAX_DECODED_BYTES (Layout::check) and within
-    // MAX_EXPANSION times bytes that exist, so this allocation is bounded by
-    // the input.
-    let out = zd
-        .decompress(stored, want_len as usize)
-        .map_err(|e| Error::corrupt(format!("zstd data of section {name}"), e.to_string()))?;
-    if out.len() as u64 != want_len {
-        return Err(Error::corrupt(
-            format!("zstd data of section {name}"),
-            format!("decodes to {} bytes, not {want_len}", out.len()),
-        ));
+    // The content sizes the zstd frame headers declare (when every frame
+    // declares one) must add up to the decoded length: a file that lies
+    // there is rejected before anything is allocated for it.
+    match frames_content_size(stored) {
+        Err(m) => return Err(Error::corrupt(format!("zstd data of section {name}"), m)),
+        Ok(Some(total)) if total != want_len => {
+            return Err(Error::corrupt(
+                format!("zstd data of section {name}"),
+                format!("its frames declare {total} bytes where the section's decoded length is {want_len}"),
+            ));
+        }
+        Ok(_) => {}
     }
+    Ok(RawSection { id, want_len, stored })
+}
+
+/// The sum of the content sizes the zstd frames of `stored` declare
+/// (`None` when a frame declares none), walking the frame and block headers
+/// only. Stops early once the sum passes `u64::MAX`.
+fn frames_content_size(stored: &[u8]) -> Result<Option<u64>, String> {
+    use zstd::zstd_safe;
+    let mut pos = 0;
+    let mut total = Some(0u64);
+    while pos < stored.len() {
+        let rest = &stored[pos..];
+        let size = zstd_safe::get_frame_content_size(rest)
+            .map_err(|_| format!("no readable zstd frame header at byte {pos}"))?;
+        let len = zstd_safe::find_frame_compressed_size(rest)
+            .map_err(|code| format!("frame at byte {pos}: {}", zstd_safe::get_error_name(code)))?;
+        total = match (total, size) {
+            (Some(t), Some(s)) => Some(t.saturating_add(s)),
+            _ => None,
+        };
+        if len == 0 {
+            return Err(format!("empty zstd frame at byte {pos}"));
+        }
+        pos += len;
+    }
+    Ok(total)
+}
+
+/// Decompress a checked section, growing the output only as the data
+/// yields bytes (never by the declared length alone), reading at most one
+/// byte past the decoded length, and calling `check(decoded, from)` with the
+/// bytes decoded so far each time `decoded[from..]` arrives, so that a
+/// section can be rejected early. Memory:
+/// about the bytes the data really decodes to, at most the decoded length
+/// (bounded by [`MAX_DECODED_BYTES`] and [`MAX_EXPANSION`] times the stored
+/// bytes); an allocation that fails is an error, not an abort.
+fn inflate(s: &RawSection<'_>, mut check: impl FnMut(&[u8], usize) -> Result<(), Error>) -> Result<Vec<u8>, Error> {
+    use std::io::Read;
+    let name = s.id.name();
+    let zerr = |m: String| Error::corrupt(format!("zstd data of section {name}"), m);
+    let want = s.want_len as usize;
+    let mut dec = zstd::stream::read::Decoder::with_buffer(s.stored).map_err(|e| zerr(e.to_string()))?;
+    // A first guess that honest files rarely exceed, then doubling.
+    let mut step = (s.stored.len().saturating_mul(16)).max(1 << 20);
+    let mut out: Vec<u8> = Vec::new();
+    let mut filled = 0;
+    loop {
+        if filled == out.len() {
+            if filled > want {
+                break;
+            }
+            let grow = step.min(want + 1 - filled);
+            out.try_reserve_exact(grow).map_err(|_| {
+                Error::corrupt(
+                    format!("decoded length of section {name}"),
+                    format!("cannot allocate {} bytes to decode it", filled + grow),
+                )
+            })?;
+            out.resize(filled + grow, 0);
+            step = step.saturating_mul(2);
+        }
+        let n = match dec.read(&mut out[filled..]) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(zerr(e.to_string())),
+        };
+        let end = (filled + n).min(want);
+        if end > filled {
+            check(&out[..end], filled)?;
+        }
+        filled += n;
+    }
+    if filled != want {
+        return Err(zerr(if filled > want {
+            format!("decodes to more than {want} bytes")
+        } else {
+            format!("decodes to {filled} bytes, not {want}")
+        }));
+    }
+    out.truncate(filled);
     Ok(out)
 }
 
