@@ -126,6 +126,33 @@ pub(crate) fn read_maybe_gz(path: &Path) -> Result<Vec<u8>, Error> {
     gunzip_if_needed(bytes).map_err(|m| Error::file(path, m))
 }
 
+/// At most `limit` bytes of a file, gunzipped as a stream when it starts
+/// with the gzip magic: a small file that inflates to gigabytes costs at
+/// most `limit` bytes of memory. The caller asks for one byte more than it
+/// needs to tell a file that goes on.
+///
+/// # Errors
+/// As [`read_maybe_gz`].
+pub(crate) fn read_maybe_gz_at_most(path: &Path, limit: u64) -> Result<Vec<u8>, Error> {
+    use std::io::{BufRead, Read};
+    let file = std::fs::File::open(path).map_err(|e| Error::file(path, ErrorKind::Io(e)))?;
+    let mut file = std::io::BufReader::new(file);
+    let head = file.fill_buf().map_err(|e| Error::file(path, ErrorKind::Io(e)))?;
+    let gz = head.len() >= 2 && head[0] == 0x1f && head[1] == 0x8b;
+    let mut out = Vec::new();
+    if gz {
+        flate2::bufread::MultiGzDecoder::new(file)
+            .take(limit)
+            .read_to_end(&mut out)
+            .map_err(|e| Error::file(path, ErrorKind::Format(format!("broken gzip stream: {e}"))))?;
+    } else {
+        file.take(limit)
+            .read_to_end(&mut out)
+            .map_err(|e| Error::file(path, ErrorKind::Io(e)))?;
+    }
+    Ok(out)
+}
+
 /// `bytes`, gunzipped when they start with the gzip magic `1f 8b`.
 pub(crate) fn gunzip_if_needed(bytes: Vec<u8>) -> Result<Vec<u8>, ErrorKind> {
     if bytes.len() >= 2 && bytes[0] == 0x1f && bytes[1] == 0x8b {
