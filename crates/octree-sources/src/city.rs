@@ -526,6 +526,8 @@ struct Buildings {
 
 /// Boxes covering more grid cells than this scan every prism instead.
 const MAX_GRID_CELLS: usize = 64;
+/// Cells per side of the footprint grid, at most.
+const MAX_GRID_SIDE: usize = 1024;
 
 impl Buildings {
     fn new(prisms: Vec<Prism>, cell: f64) -> Buildings {
@@ -541,7 +543,12 @@ impl Buildings {
             lo = [0.0; 2];
             hi = [1.0; 2];
         }
-        let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize).max(1));
+        // At most MAX_GRID_SIDE cells a side: the footprints' span, not the
+        // heightmap, sizes the grid, and one footprint reaching 1e7 would
+        // otherwise ask for 10^12 cells.
+        let span = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let cell = cell.max(span / MAX_GRID_SIDE as f64);
+        let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize).clamp(1, MAX_GRID_SIDE));
         let mut cells = vec![Vec::new(); dims[0] * dims[1]];
         for (i, p) in prisms.iter().enumerate() {
             let (c0, c1) = Self::range(lo, cell, dims, p.lo, p.hi);
@@ -671,11 +678,7 @@ impl City {
         let origin = [x0 + dx * 0.5, y0 + dy * 0.5, base];
         let grid = Grid::new([w, h, 2], origin, [dx, dy, top - base], values, NAME)?;
         let terrain = Isosurface::new(&grid, &IsoOptions::above(0.0), NAME)?;
-        let height_at = |x: f64, y: f64| -> f64 {
-            let i = (((x - x0) / dx).floor().max(0.0) as usize).min(w - 1);
-            let j = (((y1 - y) / dy).floor().max(0.0) as usize).min(h - 1);
-            heightmap.at(i, j) as f64
-        };
+        check_footprints(spec, footprints, NAME)?;
         let mut prisms = Vec::new();
         for f in footprints {
             for poly in &f.polygons {
@@ -689,17 +692,20 @@ impl City {
                 }
                 // Terrain range under the footprint's box: scan its samples
                 // (and one more on each side, which bilinear terrain uses).
+                // By sample index, clamped to the heightmap: world steps of
+                // one cell stop advancing at large coordinates (x + dx == x)
+                // and a footprint far beyond the terrain would scan forever.
                 let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
-                let mut y = lo[1] - dy;
-                while y <= hi[1] + dy {
-                    let mut x = lo[0] - dx;
-                    while x <= hi[0] + dx {
-                        let v = height_at(x, y);
+                let col = |x: f64| (((x - x0) / dx).floor().max(0.0) as usize).min(w - 1);
+                let row = |y: f64| (((y1 - y) / dy).floor().max(0.0) as usize).min(h - 1);
+                let (i0, i1) = (col(lo[0] - dx), col(hi[0] + dx));
+                let (j0, j1) = (row(hi[1] + dy), row(lo[1] - dy));
+                for j in j0..=j1 {
+                    for i in i0..=i1 {
+                        let v = heightmap.at(i, j) as f64;
                         zmin = zmin.min(v);
                         zmax = zmax.max(v);
-                        x += dx;
                     }
-                    y += dy;
                 }
                 prisms.push(Prism {
                     poly: poly.clone(),
@@ -733,6 +739,37 @@ impl City {
     }
 }
 
+/// Every footprint must overlap the terrain's extent: one wholly outside
+/// it (a coordinate in another unit or projection, a typo of a few digits)
+/// would stretch the scene box until the city is a speck. Errors name the
+/// feature.
+fn check_footprints(spec: &TerrainSpec, footprints: &[Footprint], source_name: &str) -> Result<(), Error> {
+    let [x0, y0, x1, y1] = spec.extent;
+    for (index, f) in footprints.iter().enumerate() {
+        for poly in &f.polygons {
+            let outer = &poly[0];
+            let (lo, hi) = outer
+                .iter()
+                .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
+                    ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+                });
+            if hi[0] < x0 || lo[0] > x1 || hi[1] < y0 || lo[1] > y1 {
+                return Err(Error::new(
+                    source_name,
+                    ErrorKind::Feature {
+                        index,
+                        reason: format!(
+                            "footprint {lo:?}..{hi:?} lies outside the terrain extent {:?}",
+                            spec.extent
+                        ),
+                    },
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Read the fixture layout: `terrain.json`, `heightmap.png`, `texture.png`
 /// and `buildings.geojson` in `dir`.
 ///
@@ -744,7 +781,9 @@ pub fn read_city(dir: impl AsRef<Path>, depths: (u8, u8)) -> Result<City, Error>
     let spec = TerrainSpec::read_json(dir.join("terrain.json"))?;
     let hm = read_heightmap(dir.join("heightmap.png"), &spec)?;
     let tex = read_texture(dir.join("texture.png"))?;
-    let fp = read_buildings(dir.join("buildings.geojson"))?;
+    let geojson = dir.join("buildings.geojson");
+    let fp = read_buildings(&geojson)?;
+    check_footprints(&spec, &fp, &geojson.display().to_string())?;
     City::new(&spec, &hm, tex, &fp, depths)
 }
 
@@ -900,6 +939,43 @@ mod tests {
         ];
         let city = City::new(&spec, &hm, Texture::uniform([1, 2, 3]), &fp, (4, 5)).unwrap();
         (city, fp)
+    }
+
+    #[test]
+    fn hang_huge_footprint_coordinates_finish_at_once() {
+        let (w, h) = (12, 10);
+        let hm = Heightmap::new(w, h, vec![1.0; w * h], "<t>").unwrap();
+        let spec = TerrainSpec {
+            extent: [0.0, 0.0, 12.0, 10.0],
+            height_range: (0.0, 10.0),
+        };
+        let t0 = std::time::Instant::now();
+        // Over the terrain but reaching +-1e7 (and 1e17, where x + 1 == x):
+        // the terrain scan is by sample index, clamped to the heightmap.
+        for r in [1e7, 1e17] {
+            let ring = vec![[-r, -r], [r, -r], [r, r], [-r, r], [-r, -r]];
+            let fp = vec![Footprint {
+                polygons: vec![vec![ring]],
+                height: 3.0,
+            }];
+            let city = City::new(&spec, &hm, Texture::uniform([1, 2, 3]), &fp, (4, 5)).unwrap();
+            assert_eq!(city.n_prisms(), 1);
+        }
+        // Wholly outside the extent, at 1e6: an error naming the feature.
+        let far = vec![
+            Footprint {
+                polygons: vec![vec![square(1.0, 1.0, 3.0)]],
+                height: 4.0,
+            },
+            Footprint {
+                polygons: vec![vec![square(1e6, 1e6, 3.0)]],
+                height: 4.0,
+            },
+        ];
+        let e = City::new(&spec, &hm, Texture::uniform([1, 2, 3]), &far, (4, 5)).unwrap_err();
+        assert!(matches!(e.kind(), ErrorKind::Feature { index: 1, .. }), "{e}");
+        assert!(e.to_string().contains("outside the terrain extent"), "{e}");
+        assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
     }
 
     #[test]
