@@ -12,6 +12,7 @@ use std::time::Instant;
 use octree_core::{ErrorKind, Form, Op, Tree};
 
 use crate::error::{CliError, stdout_error};
+use crate::outputs::Outputs;
 use crate::progress::spinner;
 use crate::{CsgArgs, FormArg, OpArg};
 
@@ -35,6 +36,7 @@ pub fn run(a: &CsgArgs) -> Result<(), CliError> {
         OpArg::Difference => Op::Difference,
         OpArg::Xor => Op::Xor,
     };
+    let outputs = Outputs::plan(&[("-o", a.output.as_path())], &[a.a.as_path(), a.b.as_path()])?;
     let start = Instant::now();
     let pb = spinner("loading");
     let loaded = load_volume(&a.a, op).and_then(|ta| Ok((ta, load_volume(&a.b, op)?)));
@@ -73,7 +75,8 @@ pub fn run(a: &CsgArgs) -> Result<(), CliError> {
         FormArg::Volume => tree,
         FormArg::Shell => tree.to_shell(),
     };
-    let bytes = tree.save(&a.output)?;
+    let bytes = tree.save(outputs.temp(0))?;
+    outputs.commit()?;
     let seconds = start.elapsed().as_secs_f64();
     let k = tree.kind_counts();
     let mut out = std::io::stdout().lock();

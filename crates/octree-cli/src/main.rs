@@ -15,6 +15,7 @@
 mod csg_cmd;
 mod error;
 mod input;
+mod outputs;
 mod progress;
 mod render_cmd;
 mod trace_cmd;
@@ -121,7 +122,9 @@ enum FormArg {
 struct RenderArgs {
     /// A .ron scene or a built .oct tree [default: fixtures/scenes/default.ron].
     scene: Option<PathBuf>,
-    /// Output PNG (RGB8).
+    /// Output PNG (RGB8). Every output (-o, --depth-out, --id-out) is written to a temporary file beside
+    /// it and all are renamed into place only when all are written; an output that is an existing
+    /// directory, symbolic link, FIFO or device, the input, or another output is refused.
     #[arg(short, long, default_value = "octant.png")]
     output: PathBuf,
     /// Image width in pixels [default: the scene's, 800 for an .oct].
@@ -133,18 +136,21 @@ struct RenderArgs {
     /// Worker threads for building and rendering; 0 = one per core. The image does not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// How pixels get their hits: full tracing or a trajectory-coherence schedule.
-    #[arg(long, value_enum, default_value_t = ScheduleArg::Full)]
-    schedule: ScheduleArg,
+    /// How pixels get their hits: full tracing or a trajectory-coherence schedule [default: full]. Not with
+    /// --direct or --lod (which replace it).
+    #[arg(long, value_enum)]
+    schedule: Option<ScheduleArg>,
     /// Distance in pixels between reference rays of linear and area (default 4, the paper's), or the block
-    /// side of exact (default 8, measured fastest); 2..=16.
+    /// side of exact (default 8, measured fastest); 2..=16. Only with those schedules.
     #[arg(long, value_parser = clap::value_parser!(u32).range(2..=16))]
     spacing: Option<u32>,
     /// Colour coherence of the paper's schedules (linear, area): a pixel between two neighbours whose colours
-    /// differ by less than T in every channel gets their mean, untraced; 0 turns it off. Not with `exact`.
+    /// differ by less than T in every channel gets their mean, untraced; 0 turns it off. Only with linear and
+    /// area (not full, exact, --lod or --direct).
     #[arg(long, value_name = "T", default_value_t = 0)]
     colour_tolerance: u8,
     /// Use the back-to-front direct renderer (leaves splatted over their projected footprint) instead of ray casting.
+    /// Not with --schedule or --lod.
     #[arg(long)]
     direct: bool,
     /// Also render with full tracing and report the pixels whose hit leaf or colour differs, PSNR and the largest channel difference.
@@ -200,7 +206,8 @@ struct CsgArgs {
     a: PathBuf,
     /// The right operand: a volume-form .oct tree in the same frame.
     b: PathBuf,
-    /// Output .oct file.
+    /// Output .oct file (written to a temporary and renamed; not A or B, not an existing directory,
+    /// symbolic link, FIFO or device).
     #[arg(short, long)]
     output: PathBuf,
     /// Form of the result: volume (combine it further) or shell (render it).
@@ -215,7 +222,8 @@ struct CsgArgs {
 struct BuildArgs {
     /// The .ron scene file.
     scene: PathBuf,
-    /// Output .oct file.
+    /// Output .oct file (written to a temporary and renamed; not the scene, not an existing directory,
+    /// symbolic link, FIFO or device).
     #[arg(short, long)]
     output: PathBuf,
     /// Form to build [default: the scene's `form`].

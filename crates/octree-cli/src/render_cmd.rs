@@ -12,6 +12,7 @@ use octree_render::{
 use serde::Serialize;
 
 use crate::error::{CliError, stdout_error};
+use crate::outputs::Outputs;
 use crate::progress::bar;
 use crate::{RenderArgs, ScheduleArg, input, resolve_threads};
 
@@ -54,12 +55,90 @@ fn ray_cast(
     Ok(frame?)
 }
 
+/// Flags that another flag makes meaningless are errors, not ignored.
+fn check_flags(a: &RenderArgs) -> Result<(), CliError> {
+    let bad = |m: String| Err(CliError(m));
+    let lod = a.lod > 0.0;
+    let name = |s: ScheduleArg| match s {
+        ScheduleArg::Full => "full",
+        ScheduleArg::Linear => "linear",
+        ScheduleArg::Area => "area",
+        ScheduleArg::Exact => "exact",
+    };
+    if a.direct
+        && let Some(s) = a.schedule
+    {
+        return bad(format!(
+            "--direct and --schedule {}: the direct renderer has no pixel schedule; give one of them",
+            name(s)
+        ));
+    }
+    if a.direct && lod {
+        return bad(format!(
+            "--direct and --lod {}: the direct renderer has no level of detail",
+            a.lod
+        ));
+    }
+    if lod && let Some(s) = a.schedule {
+        return bad(format!(
+            "--lod {} and --schedule {}: --lod replaces the schedule; give one of them",
+            a.lod,
+            name(s)
+        ));
+    }
+    let schedule = a.schedule.unwrap_or(ScheduleArg::Full);
+    if a.colour_tolerance > 0 {
+        let why = if a.direct {
+            Some("--direct".to_string())
+        } else if lod {
+            Some(format!("--lod {}", a.lod))
+        } else if schedule == ScheduleArg::Full {
+            Some("--schedule full (the default), which traces every pixel".to_string())
+        } else if schedule == ScheduleArg::Exact {
+            Some("--schedule exact: colour coherence guesses pixels".to_string())
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return bad(format!(
+                "--colour-tolerance {}: only the linear and area schedules use it, not {why}",
+                a.colour_tolerance
+            ));
+        }
+    }
+    if let Some(sp) = a.spacing
+        && (a.direct || lod || schedule == ScheduleArg::Full)
+    {
+        return bad(format!(
+            "--spacing {sp}: only the linear, area and exact schedules use it{}",
+            if a.direct {
+                ", not --direct"
+            } else if lod {
+                ", not --lod"
+            } else {
+                ", not --schedule full (the default)"
+            }
+        ));
+    }
+    Ok(())
+}
+
 pub fn run(a: &RenderArgs) -> Result<(), CliError> {
-    let threads = resolve_threads(a.threads);
-    let mut loaded = input::load_to_depth(a.scene.as_deref(), a.width, a.height, threads, a.max_depth)?;
+    check_flags(a)?;
     if a.lod < 0.0 || !a.lod.is_finite() {
         return Err(CliError(format!("--lod {}: must be finite and >= 0", a.lod)));
     }
+    let mut targets: Vec<(&'static str, &std::path::Path)> = vec![("-o", a.output.as_path())];
+    if let Some(p) = &a.depth_out {
+        targets.push(("--depth-out", p));
+    }
+    if let Some(p) = &a.id_out {
+        targets.push(("--id-out", p));
+    }
+    let inputs: Vec<&std::path::Path> = a.scene.as_deref().into_iter().collect();
+    let outputs = Outputs::plan(&targets, &inputs)?;
+    let threads = resolve_threads(a.threads);
+    let mut loaded = input::load_to_depth(a.scene.as_deref(), a.width, a.height, threads, a.max_depth)?;
     if a.lod > 0.0 && loaded.tree.aggregates().is_none() {
         // One copy for the pass; aggregates add at most 16 bytes per node.
         loaded.tree = loaded.tree.clone().with_aggregates(octree_core::ColourFilter::Mean);
@@ -70,15 +149,9 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         // A built scene (an .oct file came truncated from the loader).
         loaded.tree = loaded.tree.truncated(d);
     }
-    if a.schedule == ScheduleArg::Exact && a.colour_tolerance > 0 {
-        return Err(CliError(format!(
-            "--colour-tolerance {}: colour coherence guesses pixels, so it does not combine with --schedule exact",
-            a.colour_tolerance
-        )));
-    }
     let coherent =
         |kind: Coherence| CoherentSchedule::new(kind, a.spacing.unwrap_or(PAPER_SPACING), a.colour_tolerance);
-    let schedule: Box<dyn Schedule> = match a.schedule {
+    let schedule: Box<dyn Schedule> = match a.schedule.unwrap_or(ScheduleArg::Full) {
         ScheduleArg::Full => Box::new(FullSchedule),
         ScheduleArg::Linear => Box::new(coherent(Coherence::Linear)),
         ScheduleArg::Area => Box::new(coherent(Coherence::Area)),
@@ -119,13 +192,17 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         None => None,
     };
 
-    write_png(&a.output, frame.width, frame.height, &frame.rgb)?;
-    if let (Some(p), Some(d)) = (&a.depth_out, &frame.depth) {
-        write_depth(p, d)?;
+    // Every output to its temporary; all renamed only when all are written.
+    write_png(outputs.temp(0), frame.width, frame.height, &frame.rgb)?;
+    let mut next = 1;
+    if let (Some(_), Some(d)) = (&a.depth_out, &frame.depth) {
+        write_depth(outputs.temp(next), d)?;
+        next += 1;
     }
-    if let (Some(p), Some(ids)) = (&a.id_out, &frame.ids) {
-        write_ids(p, ids)?;
+    if let (Some(_), Some(ids)) = (&a.id_out, &frame.ids) {
+        write_ids(outputs.temp(next), ids)?;
     }
+    outputs.commit()?;
 
     let out = std::io::stdout();
     let mut out = out.lock();

@@ -6,6 +6,7 @@ use octree_core::{Form, Tree};
 use serde::Serialize;
 
 use crate::error::{CliError, stdout_error};
+use crate::outputs::Outputs;
 use crate::{BuildArgs, ExportArgs, FormArg, InfoArgs, input, resolve_threads};
 
 pub fn build(a: &BuildArgs) -> Result<(), CliError> {
@@ -15,6 +16,7 @@ pub fn build(a: &BuildArgs) -> Result<(), CliError> {
             a.scene.display()
         )));
     }
+    let outputs = Outputs::plan(&[("-o", a.output.as_path())], &[a.scene.as_path()])?;
     let scene = octree_scene::Scene::load(&a.scene)?;
     let form = a.form.map(|f| match f {
         FormArg::Shell => Form::Shell,
@@ -22,10 +24,11 @@ pub fn build(a: &BuildArgs) -> Result<(), CliError> {
     });
     let (tree, seconds) = input::build_scene(&scene, resolve_threads(a.threads), form)?;
     let bytes = if a.progressive {
-        tree.save_progressive(&a.output, octree_core::ColourFilter::Mean)?
+        tree.save_progressive(outputs.temp(0), octree_core::ColourFilter::Mean)?
     } else {
-        tree.save(&a.output)?
+        tree.save(outputs.temp(0))?
     };
+    outputs.commit()?;
     let mut out = std::io::stdout().lock();
     if a.json {
         let v = serde_json::json!({

@@ -389,6 +389,18 @@ fn fit(expr: Expr, def: &SceneDef, file: &str) -> Result<(Expr, Frame), SceneErr
     let no_fit = || SceneError::invalid(file, "source", "its bounds cannot be fitted into a scene box");
     let bounds = expr.bounds().ok_or_else(no_fit)?;
     let fixed = def.scene_box.map(|b| Aabb::new(b.min, b.max));
+    if let Some(b) = &fixed
+        && intersect(&bounds, b).is_none()
+    {
+        return Err(SceneError::invalid(
+            file,
+            "scene_box",
+            format!(
+                "the scene box {:?}..{:?} misses the source's bounds {:?}..{:?}: the tree would be empty",
+                b.min, b.max, bounds.min, bounds.max
+            ),
+        ));
+    }
     let Some(c) = &def.clip else {
         let frame = Frame::fit(&fixed.unwrap_or(bounds), def.margin).ok_or_else(no_fit)?;
         return Ok((expr, frame));

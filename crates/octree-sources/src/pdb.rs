@@ -56,6 +56,9 @@ pub fn read_pdb(path: impl AsRef<Path>) -> Result<Molecule, Error> {
     parse_pdb(&String::from_utf8_lossy(&bytes), &path.display().to_string())
 }
 
+/// The largest coordinate magnitude an `%8.3f` column holds (in Angstrom).
+const MAX_COORDINATE: f64 = 9999.999;
+
 /// Parse PDB text; `source_name` names it in errors.
 ///
 /// # Errors
@@ -64,6 +67,20 @@ pub fn parse_pdb(text: &str, source_name: &str) -> Result<Molecule, Error> {
     let mut atoms = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;
+        // PDB is ASCII text: control bytes or bytes that were not UTF-8
+        // (read as U+FFFD) mean a binary or damaged file, not records to skip.
+        if line
+            .chars()
+            .any(|c| c == '\u{FFFD}' || (c.is_control() && c != '\t' && c != '\r'))
+        {
+            return Err(Error::new(
+                source_name,
+                ErrorKind::Line {
+                    line: line_no,
+                    reason: "binary bytes: not PDB text".into(),
+                },
+            ));
+        }
         if line.starts_with("ENDMDL") {
             break;
         }
@@ -88,6 +105,15 @@ pub fn parse_pdb(text: &str, source_name: &str) -> Result<Molecule, Error> {
         for (a, (lo, hi)) in [(31, 38), (39, 46), (47, 54)].into_iter().enumerate() {
             let field = col(lo, hi);
             centre[a] = match field.trim().parse::<f64>() {
+                // Columns of `%8.3f`: no PDB writer gives more than 9999.999
+                // in magnitude, so 1e30 is damage, not a coordinate.
+                Ok(v) if v.is_finite() && v.abs() > MAX_COORDINATE => {
+                    return Err(bad(format!(
+                        "{} coordinate {} in columns {lo}-{hi} is beyond the +-{MAX_COORDINATE} a PDB record can hold",
+                        ["x", "y", "z"][a],
+                        field.trim()
+                    )));
+                }
                 Ok(v) if v.is_finite() => v,
                 _ => {
                     return Err(bad(format!(
@@ -315,6 +341,26 @@ END
         let e = parse_pdb("HEADER nothing\nEND\n", "empty.pdb").unwrap_err();
         assert!(matches!(e.kind(), ErrorKind::Empty(_)));
         assert!(e.to_string().contains("empty.pdb"), "{e}");
+    }
+
+    #[test]
+    fn accepted_absurd_coordinates_and_binary_lines_are_errors() {
+        let good = "ATOM      1  N   ALA A   1      11.104   6.134  -6.504  1.00  0.00           N\n";
+        assert!(parse_pdb(good, "m.pdb").is_ok());
+        let far = good.replace("  11.104", "   1e30 ");
+        let e = parse_pdb(&far, "m.pdb").unwrap_err();
+        assert!(e.to_string().starts_with("m.pdb:1: x coordinate 1e30"), "{e}");
+        let far = good.replace("  -6.504", "-10000.0");
+        let e = parse_pdb(&far, "m.pdb").unwrap_err();
+        assert!(e.to_string().contains("z coordinate -10000.0"), "{e}");
+        let edge = good.replace("  11.104", "9999.999");
+        assert!(parse_pdb(&edge, "m.pdb").is_ok());
+        let binary = format!("{good}\u{0}\u{1}\u{7f}garbage\n{good}");
+        let e = parse_pdb(&binary, "m.pdb").unwrap_err();
+        assert!(e.to_string().starts_with("m.pdb:2: binary bytes"), "{e}");
+        let lossy = String::from_utf8_lossy(&[b'R', b'E', 0xff, 0xfe, b'\n']).into_owned();
+        let e = parse_pdb(&format!("{good}{lossy}"), "m.pdb").unwrap_err();
+        assert!(e.to_string().starts_with("m.pdb:2: binary bytes"), "{e}");
     }
 
     #[test]
