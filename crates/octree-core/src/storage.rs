@@ -1090,12 +1090,15 @@ fn inflate(s: &RawSection<'_>, mut check: impl FnMut(&[u8], usize) -> Result<(),
     // A first guess that honest files rarely exceed, then doubling.
     let mut step = (s.stored.len().saturating_mul(16)).max(1 << 20);
     let mut out: Vec<u8> = Vec::new();
-    let mut filled = 0;
+    // Checked after every piece of at most PIECE bytes, so a bad section
+    // fails within a piece of the first bad byte.
+    const PIECE: usize = 1 << 20;
     loop {
-        if filled == out.len() {
-            if filled > want {
-                break;
-            }
+        let filled = out.len();
+        if filled > want {
+            break;
+        }
+        if filled == out.capacity() {
             let grow = step.min(want + 1 - filled);
             out.try_reserve_exact(grow).map_err(|_| {
                 Error::corrupt(
@@ -1103,21 +1106,24 @@ fn inflate(s: &RawSection<'_>, mut check: impl FnMut(&[u8], usize) -> Result<(),
                     format!("cannot allocate {} bytes to decode it", filled + grow),
                 )
             })?;
-            out.resize(filled + grow, 0);
             step = step.saturating_mul(2);
         }
-        let n = match dec.read(&mut out[filled..]) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(zerr(e.to_string())),
-        };
-        let end = (filled + n).min(want);
+        // `read_to_end` through `take` fills the reserved capacity without
+        // touching pages the data never reaches.
+        let piece = (out.capacity() - filled).min(PIECE).min(want + 1 - filled);
+        let n = (&mut dec)
+            .take(piece as u64)
+            .read_to_end(&mut out)
+            .map_err(|e| zerr(e.to_string()))?;
+        let end = out.len().min(want);
         if end > filled {
             check(&out[..end], filled)?;
         }
-        filled += n;
+        if n < piece {
+            break;
+        }
     }
+    let filled = out.len();
     if filled != want {
         return Err(zerr(if filled > want {
             format!("decodes to more than {want} bytes")
@@ -1125,7 +1131,6 @@ fn inflate(s: &RawSection<'_>, mut check: impl FnMut(&[u8], usize) -> Result<(),
             format!("decodes to {filled} bytes, not {want}")
         }));
     }
-    out.truncate(filled);
     Ok(out)
 }
 
