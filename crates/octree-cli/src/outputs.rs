@@ -106,7 +106,9 @@ impl Outputs {
     /// target that is not a regular file (saying what it is), an output
     /// that is an input, two outputs naming one file.
     pub fn plan(outputs: &[(&'static str, &Path)], inputs: &[&Path]) -> Result<Outputs, CliError> {
-        let mut seen: Vec<(&str, &Path, PathBuf, Option<(u64, u64)>)> = Vec::new();
+        // (flag, path as given, canonical identity, device and inode)
+        type Seen<'a> = (&'static str, &'a Path, PathBuf, Option<(u64, u64)>);
+        let mut seen: Vec<Seen<'_>> = Vec::new();
         for &(flag, p) in outputs {
             let shown = p.display();
             // A trailing slash means a folder; say so rather than "not a directory".
