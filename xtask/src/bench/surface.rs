@@ -350,7 +350,11 @@ impl Samples {
             spacing: g.spacing(),
             v: g.values().to_vec(),
             iso,
-            sign: if side == octree_scene::SideDef::Below { -1.0 } else { 1.0 },
+            sign: if side == octree_scene::SideDef::Below {
+                -1.0
+            } else {
+                1.0
+            },
         }
     }
 }
@@ -361,7 +365,11 @@ impl Reference {
         match &scene.def().source {
             Source::Blobs(b) => {
                 let g = octree_sources::blobs::blobs(b.samples);
-                return Ok(Reference::Trilinear(Samples::of(&g, b.iso, octree_scene::SideDef::Above)));
+                return Ok(Reference::Trilinear(Samples::of(
+                    &g,
+                    b.iso,
+                    octree_scene::SideDef::Above,
+                )));
             }
             Source::CtPhantom(c) if c.clip.is_none() => {
                 let g = octree_sources::phantom::ct_phantom(c.samples);
