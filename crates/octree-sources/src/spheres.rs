@@ -167,6 +167,29 @@ impl SphereSet {
         (sd, if l > 0.0 { v.map(|x| x / l) } else { [0.0, 0.0, 1.0] })
     }
 
+    /// Call `f` on every ball in a leaf of the hierarchy whose box meets
+    /// `b`, until it returns `Some`; that value, or `None` after the last.
+    fn each_leaf_ball<T>(&self, b: &Aabb, mut f: impl FnMut(&Ball) -> Option<T>) -> Option<T> {
+        let mut stack = NodeStack::root();
+        while let Some(n) = stack.pop() {
+            let node = self.nodes[n];
+            if !boxes_overlap(&node.aabb, b) {
+                continue;
+            }
+            if node.count == 0 {
+                stack.push(node.first);
+                stack.push(node.first + 1);
+                continue;
+            }
+            for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
+                if let Some(t) = f(&self.balls[i as usize]) {
+                    return Some(t);
+                }
+            }
+        }
+        None
+    }
+
     fn ball_box(b: &Ball) -> Aabb {
         let r = b.radius;
         let c = b.centre;
@@ -308,31 +331,22 @@ impl Solid for SphereSet {
         // A box whose diagonal exceeds every diameter cannot be inside a ball.
         let can_be_inside = diag2 < 4.0 * self.max_radius * self.max_radius;
         let mut hit = false;
-        let mut stack = NodeStack::root();
-        while let Some(n) = stack.pop() {
-            let node = self.nodes[n];
-            if !boxes_overlap(&node.aabb, b) {
-                continue;
+        let stop = self.each_leaf_ball(b, |ball| {
+            let (near, far) = dist2_range(ball.centre, b);
+            let r2 = ball.radius * ball.radius;
+            if far < r2 {
+                return Some(Class::Inside);
             }
-            if node.count == 0 {
-                stack.push(node.first);
-                stack.push(node.first + 1);
-                continue;
-            }
-            for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
-                let ball = &self.balls[i as usize];
-                let (near, far) = dist2_range(ball.centre, b);
-                let r2 = ball.radius * ball.radius;
-                if far < r2 {
-                    return Class::Inside;
+            if near < r2 {
+                if !can_be_inside {
+                    return Some(Class::Boundary);
                 }
-                if near < r2 {
-                    if !can_be_inside {
-                        return Class::Boundary;
-                    }
-                    hit = true;
-                }
+                hit = true;
             }
+            None
+        });
+        if let Some(c) = stop {
+            return c;
         }
         if hit { Class::Boundary } else { Class::Outside }
     }
@@ -353,31 +367,17 @@ impl Solid for SphereSet {
     /// crossings that lie in no other ball meeting the box.
     fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
         let mut near = Vec::new();
-        let mut stack = NodeStack::root();
-        while let Some(n) = stack.pop() {
-            let node = self.nodes[n];
-            if !boxes_overlap(&node.aabb, b) {
-                continue;
+        self.each_leaf_ball(b, |ball| {
+            if dist2_range(ball.centre, b).0 <= ball.radius * ball.radius {
+                near.push(*ball);
             }
-            if node.count == 0 {
-                stack.push(node.first);
-                stack.push(node.first + 1);
-                continue;
-            }
-            for &i in &self.order[node.first as usize..(node.first + node.count) as usize] {
-                let ball = &self.balls[i as usize];
-                if dist2_range(ball.centre, b).0 <= ball.radius * ball.radius {
-                    near.push(i as usize);
-                }
-            }
-        }
-        for &i in &near {
-            let ball = &self.balls[i];
+            None::<()>
+        });
+        for (i, ball) in near.iter().enumerate() {
             let outside_others = |p: [f64; 3]| {
-                near.iter().all(|&j| {
-                    let o = &self.balls[j];
-                    j == i || dist(p, o.centre) >= o.radius
-                })
+                near.iter()
+                    .enumerate()
+                    .all(|(j, o)| j == i || dist(p, o.centre) >= o.radius)
             };
             octree_core::surface::sphere_points(b, lines, ball.centre, ball.radius, outside_others, out);
         }

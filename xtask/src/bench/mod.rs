@@ -129,16 +129,18 @@ pub fn run(args: &[&str]) -> anyhow::Result<()> {
     let a = parse(args)?;
     // Timings of an unoptimised build mean nothing: run the release build.
     if cfg!(debug_assertions) && std::env::var_os("XTASK_BENCH_IN_RELEASE").is_none() {
-        return reexec_release(args);
+        return reexec_release("bench-scenes", args);
     }
     bench(&a, args)
 }
 
-fn reexec_release(args: &[&str]) -> anyhow::Result<()> {
-    eprintln!("bench-scenes: building and running the release build of xtask");
+/// Run `cargo xtask COMMAND ARGS` again from the release build (timings of
+/// an unoptimised build mean nothing), exiting with its status on failure.
+fn reexec_release(command: &str, args: &[&str]) -> anyhow::Result<()> {
+    eprintln!("{command}: building and running the release build of xtask");
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = std::process::Command::new(cargo)
-        .args(["run", "--release", "--quiet", "-p", "xtask", "--", "bench-scenes"])
+        .args(["run", "--release", "--quiet", "-p", "xtask", "--", command])
         .args(args)
         .env("XTASK_BENCH_IN_RELEASE", "1")
         .current_dir(crate::workspace_root())

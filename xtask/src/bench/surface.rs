@@ -107,19 +107,7 @@ pub fn run(args: &[&str]) -> anyhow::Result<()> {
     }
     let a = parse(args)?;
     if cfg!(debug_assertions) && std::env::var_os("XTASK_BENCH_IN_RELEASE").is_none() {
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-        eprintln!("surface-error: building and running the release build of xtask");
-        let status = std::process::Command::new(cargo)
-            .args(["run", "--release", "--quiet", "-p", "xtask", "--", "surface-error"])
-            .args(args)
-            .env("XTASK_BENCH_IN_RELEASE", "1")
-            .current_dir(crate::workspace_root())
-            .status()
-            .context("cannot start cargo")?;
-        if !status.success() {
-            std::process::exit(status.code().unwrap_or(1));
-        }
-        return Ok(());
+        return super::reexec_release("surface-error", args);
     }
     let root = crate::workspace_root();
     let mut rows = Vec::new();

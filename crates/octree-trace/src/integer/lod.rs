@@ -24,8 +24,8 @@
 
 use octree_core::{CellBox, Child, MAX_DEPTH, NodeKind, Tree};
 
+use super::entry_t;
 use super::walk::{Mode, Walker};
-use super::{Setup, entry_t};
 use crate::{Hit, IndexRay, Stats};
 
 /// The level-of-detail rule of one frame.
@@ -131,15 +131,7 @@ impl Mode for Small {
 /// `lod.threshold` pixels, hit by `ray`. O(nodes visited), no allocation;
 /// never fails. With `lod.threshold <= 0` the result is [`super::trace`]'s.
 pub fn trace_lod(tree: &Tree, ray: &IndexRay, lod: &Lod, stats: &mut Stats) -> Option<LodHit> {
-    if ray.misses() {
-        return None;
-    }
-    let setup = Setup::new(ray);
-    let seg = setup.root_seg(ray);
-    let state = setup.state(&seg);
-    if state == 0 {
-        return None;
-    }
+    let (setup, seg, state) = super::at_root(ray)?;
     let cell = CellBox::ROOT;
     match tree.root_child() {
         Child::Empty => None,

@@ -209,15 +209,7 @@ fn from_root<M: Mode>(
     if let Some(p) = path.as_deref_mut() {
         p.len = 0;
     }
-    if ray.misses() {
-        return None;
-    }
-    let setup = Setup::new(ray);
-    let seg = setup.root_seg(ray);
-    let state = setup.state(&seg);
-    if state == 0 {
-        return None;
-    }
+    let (setup, seg, state) = at_root(ray)?;
     match tree.root_child() {
         Child::Empty => None,
         Child::Leaf { leaf, kind } => {
@@ -226,6 +218,19 @@ fn from_root<M: Mode>(
         }
         Child::Node(_) => run(tree, ray, setup, mode, (0, CellBox::ROOT, 0), &seg, state, path, stats),
     }
+}
+
+/// The ray's set-up, its segment in the root and its state there; `None`
+/// when it misses the cube or crosses no child of the root.
+#[inline]
+fn at_root(ray: &IndexRay) -> Option<(&'static Setup, ClipSeg, u8)> {
+    if ray.misses() {
+        return None;
+    }
+    let setup = Setup::new(ray);
+    let seg = setup.root_seg(ray);
+    let state = setup.state(&seg);
+    (state != 0).then_some((setup, seg, state))
 }
 
 /// Trace only inside the subtree of `start.nodes[depth]` (cell
