@@ -1,6 +1,8 @@
 //! Times frames of a built tree with the sub-voxel surface test on and off,
 //! full tracing and the exact schedule, interleaved, one thread, and prints
-//! the fastest of each and the ratios.
+//! the fastest of each and the ratios; first it times the per-pixel ray
+//! set-up alone (camera ray and integer ray for every pixel), per pixel and
+//! with the screen coordinates cached per column and row (`TileRays`).
 //! Usage: `cargo run --release -p octree-render --example surface TREE.oct [REPS]`
 //! (the camera is issue 12's iso512 view; build `fixtures/scenes/iso512.ron`
 //! with `channels.surface: Some(Plane8)` to get such a tree).
