@@ -57,6 +57,7 @@ impl WorldRay {
     ///
     /// # Errors
     /// See [`RayError`].
+    #[inline]
     pub fn new(origin: [f64; 3], dir: [f64; 3]) -> Result<WorldRay, RayError> {
         if origin.iter().any(|c| !c.is_finite()) {
             return Err(RayError::NonFiniteOrigin);
@@ -97,6 +98,7 @@ impl WorldRay {
     ///
     /// # Errors
     /// `ZeroDirection` when the scaled direction underflows to zero.
+    #[inline]
     pub fn to_index(&self, frame: &Frame) -> Result<IndexRay, RayError> {
         let (o, d) = self.in_frame(frame);
         // Scaling a valid ray can only overflow or underflow.
@@ -110,6 +112,7 @@ impl WorldRay {
 /// The main direction: the axis with the largest |direction| component.
 /// Ties go to the lowest axis (X before Y before Z), so the choice is
 /// deterministic; the hit never depends on it (tested by symmetry).
+#[inline]
 pub fn main_axis(d: [f64; 3]) -> usize {
     let a = d.map(f64::abs);
     if a[0] >= a[1] && a[0] >= a[2] {
@@ -162,6 +165,7 @@ impl IndexRay {
 
     /// [`IndexRay::from_float`] for inputs already checked by
     /// [`WorldRay::new`] (finite, nonzero direction, no `-0.0`).
+    #[inline]
     fn from_valid(o: [f64; 3], d: [f64; 3]) -> IndexRay {
         let m = main_axis(d);
         let [u, v] = other_axes(m);
@@ -253,6 +257,7 @@ impl IndexRay {
         r
     }
 
+    #[inline]
     fn in_range(&self) -> bool {
         let lo = -ROOT_TICKS;
         let hi = 2 * ROOT_TICKS;
@@ -318,6 +323,7 @@ const START_SLACK: f64 = 1e-3;
 
 /// Whether the line `o + t d` meets the cube `[-slack, 2^14 + slack]^3` at
 /// some `t <= 0` (behind or at its origin).
+#[inline]
 fn behind_meets_cube(o: [f64; 3], d: [f64; 3], slack: f64) -> bool {
     let (lo, hi) = (-slack, ROOT_EDGE as f64 + slack);
     // Without a division: going backwards never brings a coordinate that
