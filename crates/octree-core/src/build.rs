@@ -291,7 +291,7 @@ impl Builder<'_> {
             let l = (hint[0] * hint[0] + hint[1] * hint[1] + hint[2] * hint[2]).sqrt();
             if l > 0.0 { hint.map(|c| c / l) } else { [0.0, 0.0, 1.0] }
         });
-        let stored = Normals::encode(enc, &[n.map(|c| c as f32)]).get(0);
+        let stored = enc.quantise(n.map(|c| c as f32));
         let nq = stored.map(f64::from);
         let f = fit_plane(&pts, nq, centre, edge).unwrap_or_else(|| {
             // No line met the surface: it clips a corner of the cell finer

@@ -27,6 +27,16 @@ impl NormalEncoding {
             NormalEncoding::Oct16 => 2,
         }
     }
+
+    /// `n` as a channel of this encoding stores and returns it: what
+    /// `Normals::encode(self, &[n]).get(0)` gives, without the channel.
+    pub fn quantise(self, n: [f32; 3]) -> [f32; 3] {
+        match self {
+            NormalEncoding::F32x3 => n,
+            NormalEncoding::Oct32 => oct_decode(oct_encode(n, 16), 16),
+            NormalEncoding::Oct16 => oct_decode(oct_encode(n, 8), 8),
+        }
+    }
 }
 
 /// How colours are stored.

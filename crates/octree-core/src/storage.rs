@@ -212,8 +212,8 @@ impl Layout {
         if self.diffuse {
             s.push((SectionId::Diffuse, n));
         }
-        if self.surface.is_some() {
-            s.push((SectionId::Surface, SURFACE_FIT_LEN as u64 + n));
+        if let Some(enc) = self.surface {
+            s.push((SectionId::Surface, SURFACE_FIT_LEN as u64 + n * enc.bytes() as u64));
         }
         s
     }

@@ -136,7 +136,7 @@ pub fn run(args: &[&str]) -> anyhow::Result<()> {
 
 /// The error of one set of hits against the reference.
 #[derive(Clone, Copy, Debug, Serialize)]
-struct Err {
+struct HitError {
     depth_voxels: Spread,
     mean_voxels: f64,
     silhouette_pct: f64,
@@ -152,8 +152,8 @@ struct Row {
     build_seconds: f64,
     /// Fastest frame seconds: full off, full on, exact off, exact on.
     seconds: [f64; 4],
-    voxel_hits: Err,
-    surface_hits: Err,
+    voxel_hits: HitError,
+    surface_hits: HitError,
     /// Leaf mismatches of exact against full, surface test on.
     exact_mismatches: usize,
     sampled_rays: usize,
@@ -217,7 +217,7 @@ fn measure(root: &Path, name: &str, path: &Path, depth: u8, a: &Args) -> anyhow:
             reference.first_hit(r.origin(), r.dir())
         })
         .collect();
-    let err = |f: &RenderedFrame| -> Err {
+    let err = |f: &RenderedFrame| -> HitError {
         let depth = f.depth.as_deref().expect("depth kept");
         let w = cam.width() as usize;
         let mut d = Vec::new();
@@ -231,7 +231,7 @@ fn measure(root: &Path, name: &str, path: &Path, depth: u8, a: &Args) -> anyhow:
             }
         }
         let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
-        Err {
+        HitError {
             depth_voxels: Spread::of(d),
             mean_voxels: mean,
             silhouette_pct: 100.0 * one_sided as f64 / pixels.len().max(1) as f64,

@@ -6,8 +6,8 @@
 //! behind it (a leaf filter, such as the sub-voxel surface test). The plain
 //! first-hit mode carries nothing and its hooks are constants, so the
 //! compiled loop is the one the walk had before it was made generic
-//! (measured: 3,436 instructions per ray before and after on the depth-9
-//! sphere of `examples/profile.rs`).
+//! (measured under callgrind on the depth-9 sphere of `examples/profile.rs`:
+//! 3,435 instructions per ray before, 3,442 after).
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 use octree_tables::child_order;
