@@ -14,6 +14,7 @@
 
 mod csg_cmd;
 mod error;
+mod gpu_cmd;
 mod input;
 mod outputs;
 mod progress;
@@ -182,6 +183,27 @@ struct RenderArgs {
     /// plane test is f64. Without the channel this changes nothing.
     #[arg(long)]
     no_surface: bool,
+    /// Draw the shell's boundary leaves as surfels on the GPU (Vulkan through wgpu; Mesa's lavapipe on a
+    /// machine without a GPU) instead of ray casting: a rasteriser, not the exact traversal (--verify says
+    /// by how much). Writes the same outputs. Needs the command built with `--features gpu`. Not with
+    /// --schedule, --direct or --lod.
+    #[arg(long)]
+    gpu: bool,
+    /// The surfel shape of --gpu: the leaf's cell as a cube (the ray caster's leaves, the default), a
+    /// square or a disc across the leaf's normal (needs a normal channel).
+    #[arg(long, value_enum, value_name = "SHAPE")]
+    surfel: Option<SurfelArg>,
+}
+
+/// Surfel shapes of `render --gpu`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum SurfelArg {
+    /// The leaf's cell (its three faces towards the eye).
+    Cube,
+    /// A square across the normal, as wide as the cell.
+    Square,
+    /// A disc across the normal circumscribing that square.
+    Disc,
 }
 
 /// Boolean operations for `octree csg`.

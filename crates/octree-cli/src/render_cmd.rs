@@ -73,6 +73,27 @@ fn check_flags(a: &RenderArgs) -> Result<(), CliError> {
             name(s)
         ));
     }
+    if a.gpu {
+        let other = if a.direct {
+            Some("--direct".to_string())
+        } else if lod {
+            Some(format!("--lod {}", a.lod))
+        } else {
+            a.schedule.map(|s| format!("--schedule {}", name(s)))
+        };
+        if let Some(other) = other {
+            return bad(format!(
+                "--gpu and {other}: the GPU draws surfels instead of ray casting; give one of them"
+            ));
+        }
+    } else if let Some(s) = a.surfel {
+        let s = match s {
+            crate::SurfelArg::Cube => "cube",
+            crate::SurfelArg::Square => "square",
+            crate::SurfelArg::Disc => "disc",
+        };
+        return bad(format!("--surfel {s}: only --gpu draws surfels"));
+    }
     if a.direct && lod {
         return bad(format!(
             "--direct and --lod {}: the direct renderer has no level of detail",
@@ -168,7 +189,9 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         want_ids: a.id_out.is_some() || a.verify,
         surface: !a.no_surface,
     };
-    let frame = if a.direct {
+    let frame = if a.gpu {
+        crate::gpu_cmd::render(&loaded, a, &opts)?
+    } else if a.direct {
         render_direct(&loaded.tree, &loaded.camera, &loaded.shading, &opts)?
     } else {
         ray_cast(&loaded, schedule.as_ref(), &opts, "rendering")?

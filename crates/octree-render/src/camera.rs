@@ -165,6 +165,24 @@ impl Camera {
         self.forward
     }
 
+    /// Unit direction of increasing pixel `x` on the image plane (the
+    /// camera's right), orthogonal to [`Camera::forward`].
+    pub fn right(&self) -> [f64; 3] {
+        self.right
+    }
+
+    /// Unit direction of decreasing pixel `y` on the image plane (the
+    /// camera's up made orthogonal to the view), orthogonal to both.
+    pub fn up_ortho(&self) -> [f64; 3] {
+        self.up_ortho
+    }
+
+    /// `tan(fov_y / 2)`: the image plane at unit distance spans
+    /// `[-tan_half, tan_half]` vertically and `aspect` times that across.
+    pub fn tan_half(&self) -> f64 {
+        self.tan_half
+    }
+
     /// Unit direction through the continuous pixel position `(x, y)`
     /// (pixel centres are at half-integers). O(1).
     pub fn direction(&self, x: f64, y: f64) -> [f64; 3] {

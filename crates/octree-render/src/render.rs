@@ -107,8 +107,9 @@ pub struct FrameStats {
 }
 
 impl FrameStats {
-    /// Fill the derived ratios from the counts and `seconds`.
-    pub(crate) fn finish(&mut self) {
+    /// Fill the derived ratios from the counts and `seconds` (renderers
+    /// outside this crate, such as the GPU one, call it too).
+    pub fn finish(&mut self) {
         let ratio = |a: f64, b: u64| if b == 0 { 0.0 } else { a / b as f64 };
         self.nodes_per_ray = ratio(self.nodes_visited as f64, self.rays);
         self.us_per_ray = ratio(self.seconds * 1e6, self.rays);

@@ -1,0 +1,53 @@
+//! Renders frames of a built tree on issue 12's iso512 camera, one thread,
+//! for profilers (`valgrind --tool=callgrind`, `perf record`): the whole
+//! per-pixel cost (ray set-up, traversal, shading, pixel writes) as a user's
+//! render pays it. Instructions per pixel are
+//! `(Ir(REPS=n) - Ir(REPS=0)) / (n * width * height)`.
+//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact] [WIDTH HEIGHT]`
+
+use octree_core::Tree;
+use octree_render::{Camera, EXACT_BLOCK, ExactSchedule, FullSchedule, RenderOptions, Schedule, Shading, render};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(path) = args.first() else {
+        eprintln!("usage: frame TREE.oct [full|exact] [WIDTH HEIGHT]");
+        std::process::exit(2);
+    };
+    let which = args.get(1).map(String::as_str).unwrap_or("full");
+    let w: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1600);
+    let h: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1200);
+    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let tree = Tree::load(std::path::Path::new(path)).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
+    });
+    let cam = Camera::new(
+        [1.2162, -0.541747, 1.12735],
+        [0.5, 0.5, 0.32],
+        [0.0, 0.0, 1.0],
+        45.0,
+        w,
+        h,
+    )
+    .expect("camera");
+    let sh = Shading::default();
+    let full = FullSchedule;
+    let exact = ExactSchedule::new(EXACT_BLOCK);
+    let s: &dyn Schedule = if which == "exact" { &exact } else { &full };
+    let o = RenderOptions {
+        threads: 1,
+        ..Default::default()
+    };
+    let mut best = f64::INFINITY;
+    let mut nodes = 0;
+    for _ in 0..reps {
+        let f = render(&tree, &cam, &sh, s, &o).expect("renders");
+        best = best.min(f.stats.seconds);
+        nodes = f.stats.nodes_visited;
+    }
+    println!(
+        "{which} {w}x{h}: best {best:.4} s of {reps}, {:.2} nodes per pixel",
+        nodes as f64 / (w as f64 * h as f64)
+    );
+}
