@@ -33,7 +33,9 @@ fn gpu_cubes_verify_against_full_tracing() {
     let sc = scene();
     let o = octree(
         &d,
-        &["render", &sc, "--gpu", "--verify", "--json", "--id-out", "ids.bin", "-o", "g.png"],
+        &[
+            "render", &sc, "--gpu", "--verify", "--json", "--id-out", "ids.bin", "-o", "g.png",
+        ],
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
