@@ -71,6 +71,25 @@ fn gpu_flag_combinations_are_errors() {
     }
 }
 
+#[cfg(feature = "gpu")]
+#[test]
+fn gpu_without_an_adapter_is_a_clear_error() {
+    let d = temp_dir("noadapter");
+    // The Vulkan loader finds no driver when pointed at none.
+    let o = Command::new(BIN)
+        .args(["render", &scene(), "--gpu", "-o", "g.png"])
+        .env("VK_ICD_FILENAMES", d.join("none.json"))
+        .env("VK_DRIVER_FILES", d.join("none.json"))
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("no GPU adapter"), "{err}");
+    assert!(err.contains("mesa-vulkan-drivers"), "the hint: {err}");
+    assert!(!d.join("g.png").exists(), "nothing written");
+}
+
 #[cfg(not(feature = "gpu"))]
 #[test]
 fn gpu_without_the_feature_says_how_to_get_it() {
