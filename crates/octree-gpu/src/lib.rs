@@ -306,12 +306,9 @@ impl Gpu {
             multiview: None,
             cache: None,
         });
-        // The near plane: a thousandth of the smallest cell, so that nothing
-        // in front of the eye by more than that is clipped.
-        let near = (tree.frame().cell_to_world(&octree_core::CellBox::ROOT).max[0]
-            - tree.frame().cell_to_world(&octree_core::CellBox::ROOT).min[0])
-            / (1u64 << 14) as f64
-            * 1e-3;
+        // The near plane: a thousandth of a depth-14 cell (one integer unit),
+        // so that nothing in front of the eye by more than that is clipped.
+        let near = 1e-3 / tree.frame().scale();
         let count = s.surfels.len() as u64;
         let bytes = s.bytes();
         let mut scene = SurfelScene {
