@@ -88,7 +88,7 @@ pub fn load_to_depth(
                     t
                 }
             };
-            let camera = octree_scene::camera_for_tree(&tree, 800, 600)?;
+            let camera = Camera::overview(&tree, 800, 600)?;
             let ch = tree.channels();
             let shading = Shading {
                 lighting: if ch.normal.is_none() && ch.diffuse.is_some() {

@@ -9,6 +9,7 @@
 //!
 //! Not here: rays in the integer frame (see `octree_trace::WorldRay::to_index`).
 
+use octree_core::{ROOT_EDGE, Tree};
 use octree_trace::WorldRay;
 
 use crate::error::RenderError;
@@ -114,6 +115,26 @@ impl Camera {
             tan_half,
             aspect: width as f64 / height as f64,
         })
+    }
+
+    /// The overview camera of a tree without a scene (a bare `.oct`): looking
+    /// at the centre of the scene box from the upper right front, far enough
+    /// to see the whole box, a 40-degree field of view, `width x height`
+    /// pixels.
+    ///
+    /// # Errors
+    /// As [`Camera::new`] for the size.
+    pub fn overview(tree: &Tree, width: u32, height: u32) -> Result<Camera, RenderError> {
+        let f = tree.frame();
+        let half = ROOT_EDGE as f64 * 0.5;
+        let centre = f.to_world([half; 3]);
+        let radius = half * 3f64.sqrt() / f.scale();
+        let fov: f64 = 40.0;
+        let dist = radius / (fov.to_radians() * 0.5).sin() * 1.05;
+        let dir: [f64; 3] = [0.55, 0.45, 0.7];
+        let l = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+        let eye = [0, 1, 2].map(|a| centre[a] + dir[a] / l * dist);
+        Camera::new(eye, centre, [0.0, 1.0, 0.0], fov, width, height)
     }
 
     /// The same view with another image size.
@@ -293,5 +314,32 @@ mod tests {
             assert!((q[0] - x).abs() < 1e-9 && (q[1] - y).abs() < 1e-9, "{q:?} vs {x} {y}");
         }
         assert!(c.project(c.eye()).is_none());
+    }
+
+    #[test]
+    fn overview_sees_the_whole_scene_box() {
+        use octree_core::{BuildOptions, Sphere, build};
+        let s = Sphere {
+            centre: [3.0, -1.0, 2.0],
+            radius: 2.5,
+            colour: [200, 80, 40],
+        };
+        let opts = BuildOptions {
+            depth: 3,
+            ..BuildOptions::default()
+        };
+        let tree = build(&s, &opts, &|_| {}).unwrap();
+        let c = Camera::overview(&tree, 64, 48).unwrap();
+        assert_eq!((c.width(), c.height(), c.fov_y()), (64, 48, 40.0));
+        let f = tree.frame();
+        for corner in 0..8u32 {
+            let p = [0, 1, 2].map(|a| if corner >> a & 1 == 1 { ROOT_EDGE as f64 } else { 0.0 });
+            let q = c.project(f.to_world(p)).expect("every corner is in front of the eye");
+            assert!(
+                (0.0..=64.0).contains(&q[0]) && (0.0..=48.0).contains(&q[1]),
+                "corner {corner}: {q:?}"
+            );
+        }
+        assert!(Camera::overview(&tree, 0, 48).is_err());
     }
 }

@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 use octree_core::{
     Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, Frame, MAX_DEPTH, NormalEncoding, Op, Progress,
-    ROOT_EDGE, Solid, Sphere, SurfaceEncoding, Tree, Union,
+    Solid, Sphere, SurfaceEncoding, Tree, Union,
 };
 use octree_render::{Camera, Light, Lighting, Lights, MAX_IMAGE_SIDE, MAX_LIGHTS, Shading};
 
@@ -811,25 +811,6 @@ fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Se
     })
 }
 
-/// A camera for a tree without a scene (a bare `.oct`): looking at the
-/// centre of the scene box from the upper right front, far enough to see the
-/// whole box, `width x height` pixels.
-///
-/// # Errors
-/// As `Camera::new` for the size.
-pub fn camera_for_tree(tree: &Tree, width: u32, height: u32) -> Result<Camera, octree_render::RenderError> {
-    let f = tree.frame();
-    let half = ROOT_EDGE as f64 * 0.5;
-    let centre = f.to_world([half; 3]);
-    let radius = half * 3f64.sqrt() / f.scale();
-    let fov: f64 = 40.0;
-    let dist = radius / (fov.to_radians() * 0.5).sin() * 1.05;
-    let dir: [f64; 3] = [0.55, 0.45, 0.7];
-    let l = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-    let eye = [0, 1, 2].map(|a| centre[a] + dir[a] / l * dist);
-    Camera::new(eye, centre, [0.0, 1.0, 0.0], fov, width, height)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -953,7 +934,7 @@ mod tests {
             tree.channels().diffuse.as_ref().map(Vec::len),
             Some(tree.n_leaves() as usize)
         );
-        let cam = camera_for_tree(&tree, 32, 24).unwrap();
+        let cam = Camera::overview(&tree, 32, 24).unwrap();
         assert_eq!(cam.width(), 32);
     }
 
