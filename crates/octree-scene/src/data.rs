@@ -3,8 +3,8 @@
 //! file's folder and every importer error named by the scene file and the
 //! field that led to it.
 //!
-//! Not here: analytic sources and unions (see `lib`), clipping (`clip`),
-//! boolean combinations of trees (`lib`).
+//! Not here: analytic sources and unions (see `build`), clipping (`clip`),
+//! boolean combinations of trees (`build`).
 
 use std::path::{Path, PathBuf};
 
