@@ -1,8 +1,8 @@
-//! The error type of `octree-render`: bad cameras, lights and options,
+//! The error type of `octree-render`: bad cameras and options,
 //! trees that lack a channel the shading needs, and failed writes.
 //!
-//! Not here: errors of loading trees (`octree_core::Error`) or scene files
-//! (`octree-scene`).
+//! Not here: errors of loading trees (`octree_core::Error`), of lights
+//! (`octree_light::LightError`) or of scene files (`octree-scene`).
 
 use std::fmt;
 use std::path::PathBuf;
@@ -20,8 +20,6 @@ pub enum RenderErrorKind {
     /// The camera is degenerate; the message names the field (`eye`,
     /// `target`, `up`, `fov_y`, `width`, `height`).
     Camera(String),
-    /// A light or the ambient term is out of range; the message names it.
-    Lights(String),
     /// Render options are out of range (e.g. zero threads).
     Options(String),
     /// The tree cannot be rendered as asked (e.g. precomputed lighting on a
@@ -54,10 +52,6 @@ impl RenderError {
         RenderError::new(RenderErrorKind::Camera(msg.into()))
     }
 
-    pub(crate) fn lights(msg: impl Into<String>) -> RenderError {
-        RenderError::new(RenderErrorKind::Lights(msg.into()))
-    }
-
     pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> RenderError {
         RenderError::new(RenderErrorKind::Io {
             path: path.to_path_buf(),
@@ -75,7 +69,6 @@ impl fmt::Display for RenderError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match &self.kind {
             RenderErrorKind::Camera(m) => write!(f, "invalid camera: {m}"),
-            RenderErrorKind::Lights(m) => write!(f, "invalid lighting: {m}"),
             RenderErrorKind::Options(m) => write!(f, "invalid render options: {m}"),
             RenderErrorKind::Tree(m) => write!(f, "cannot render this tree: {m}"),
             RenderErrorKind::Mismatch(m) => write!(f, "frames cannot be compared: {m}"),

@@ -45,10 +45,13 @@ pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
 pub use exact::{EXACT_BLOCK, ExactSchedule};
 pub use lod::{LodSchedule, NODE_ID, shade_node};
+/// Lights and the precomputed diffuse channel live below the renderer, in
+/// `octree-light`; they are re-exported here for callers that render.
+pub use octree_light::{Light, LightError, Lights, MAX_LIGHTS, precompute_diffuse};
 pub use output::{write_atomic, write_depth, write_ids, write_png};
 pub use render::{FrameStats, RenderOptions, RenderProgress, RenderedFrame, render, render_with_progress};
 pub use schedule::{
     FrameContext, FullSchedule, MISS, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut, TileRays,
     TileStats, TraceOrigin,
 };
-pub use shade::{Light, Lighting, Lights, MAX_LIGHTS, Shading, entry_face_normal, precompute_diffuse};
+pub use shade::{Lighting, Shading, entry_face_normal};

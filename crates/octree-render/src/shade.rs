@@ -10,151 +10,15 @@
 //! cell face the ray entered through. The world <-> integer transform is a
 //! uniform scale plus an offset, so directions are the same in both frames.
 //!
-//! Not here: tracing (see `octree_trace`), colour coherence (a schedule).
+//! Not here: tracing (see `octree_trace`), colour coherence (a schedule),
+//! the lights themselves and the precomputed diffuse channel
+//! (`octree_light`).
 
 use octree_core::{CellBox, NodeKind, ROOT_EDGE, Tree};
 
+use octree_light::Lights;
+
 use crate::error::RenderError;
-
-/// Most lights a scene may have.
-pub const MAX_LIGHTS: usize = 4;
-
-/// A directional light.
-///
-/// Invariant: `dir` is a finite unit vector pointing from the surface
-/// towards the light; `intensity` is finite and `>= 0`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Light {
-    dir: [f32; 3],
-    intensity: f32,
-}
-
-impl Light {
-    /// A light shining from direction `towards_light` (it need not be unit
-    /// length) with `intensity` (1 = full white on a surface facing it).
-    ///
-    /// # Errors
-    /// `RenderErrorKind::Lights` for a non-finite or zero direction or a
-    /// negative or non-finite intensity.
-    pub fn new(towards_light: [f64; 3], intensity: f64) -> Result<Light, RenderError> {
-        if towards_light.iter().any(|c| !c.is_finite()) {
-            return Err(RenderError::lights(format!(
-                "light dir {towards_light:?} is not finite"
-            )));
-        }
-        let l = crate::math::length(towards_light);
-        if !(l > 0.0 && l.is_finite()) {
-            return Err(RenderError::lights(format!(
-                "light dir {towards_light:?} has zero length"
-            )));
-        }
-        if !(intensity.is_finite() && intensity >= 0.0) {
-            return Err(RenderError::lights(format!(
-                "light intensity {intensity} must be finite and >= 0"
-            )));
-        }
-        Ok(Light {
-            dir: towards_light.map(|c| (c / l) as f32),
-            intensity: intensity as f32,
-        })
-    }
-
-    /// Unit direction towards the light.
-    pub fn dir(&self) -> [f32; 3] {
-        self.dir
-    }
-
-    /// Intensity.
-    pub fn intensity(&self) -> f32 {
-        self.intensity
-    }
-}
-
-/// The lights of a frame and the ambient term.
-///
-/// Invariant: 1 to [`MAX_LIGHTS`] lights; `ambient` finite in `[0, 1]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Lights {
-    lights: Vec<Light>,
-    ambient: f32,
-}
-
-impl Lights {
-    /// Validated lights.
-    ///
-    /// # Errors
-    /// `RenderErrorKind::Lights` for no lights, more than [`MAX_LIGHTS`], or
-    /// an ambient term outside `[0, 1]`.
-    pub fn new(lights: Vec<Light>, ambient: f64) -> Result<Lights, RenderError> {
-        if lights.is_empty() || lights.len() > MAX_LIGHTS {
-            return Err(RenderError::lights(format!(
-                "{} lights given; 1 to {MAX_LIGHTS} are supported",
-                lights.len()
-            )));
-        }
-        if !(ambient.is_finite() && (0.0..=1.0).contains(&ambient)) {
-            return Err(RenderError::lights(format!("ambient {ambient} is outside [0, 1]")));
-        }
-        Ok(Lights {
-            lights,
-            ambient: ambient as f32,
-        })
-    }
-
-    /// The lights.
-    pub fn lights(&self) -> &[Light] {
-        &self.lights
-    }
-
-    /// The ambient term.
-    pub fn ambient(&self) -> f32 {
-        self.ambient
-    }
-
-    /// Lambert plus ambient for unit normal `n`, clamped to `[0, 1]`. O(lights).
-    #[inline]
-    pub fn intensity(&self, n: [f32; 3]) -> f32 {
-        let mut i = self.ambient;
-        for l in &self.lights {
-            let c = n[0] * l.dir[0] + n[1] * l.dir[1] + n[2] * l.dir[2];
-            if c > 0.0 {
-                i += l.intensity * c;
-            }
-        }
-        i.clamp(0.0, 1.0)
-    }
-
-    /// [`Lights::intensity`] quantised to the diffuse channel's `0..=255`.
-    #[inline]
-    pub fn intensity_u8(&self, n: [f32; 3]) -> u8 {
-        (self.intensity(n) * 255.0).round() as u8
-    }
-}
-
-impl Default for Lights {
-    /// A key light from the upper right front and a weaker fill light from
-    /// the left, ambient 0.2.
-    fn default() -> Lights {
-        Lights {
-            lights: vec![
-                Light {
-                    dir: unit([0.5, 0.8, 0.6]),
-                    intensity: 0.75,
-                },
-                Light {
-                    dir: unit([-0.7, 0.3, 0.2]),
-                    intensity: 0.3,
-                },
-            ],
-            ambient: 0.2,
-        }
-    }
-}
-
-fn unit(v: [f32; 3]) -> [f32; 3] {
-    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    v.map(|c| c / l)
-}
 
 /// Where the diffuse intensity comes from (the paper's two modes).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -163,7 +27,8 @@ pub enum Lighting {
     #[default]
     Normals,
     /// Mode B: the tree's precomputed diffuse channel (see
-    /// [`precompute_diffuse`]); the lights are fixed when it is filled.
+    /// [`octree_light::precompute_diffuse`]); the lights are fixed when it is
+    /// filled.
     Precomputed,
 }
 
@@ -305,43 +170,9 @@ pub fn entry_face_normal(cell: &CellBox, origin: [f64; 3], dir: [f64; 3]) -> [f3
     n
 }
 
-/// Fill `tree`'s diffuse channel for fixed `lights` (mode B): one intensity
-/// in `0..=255` per leaf, from the stored normal. O(leaves).
-///
-/// # Errors
-/// `RenderErrorKind::Tree` if the tree has no normal channel.
-pub fn precompute_diffuse(tree: &mut Tree, lights: &Lights) -> Result<(), RenderError> {
-    let Some(normals) = &tree.channels().normal else {
-        return Err(RenderError::new(crate::RenderErrorKind::Tree(
-            "precomputed lighting needs a normal channel to compute from".into(),
-        )));
-    };
-    let diffuse: Vec<u8> = (0..tree.n_leaves() as usize)
-        .map(|i| lights.intensity_u8(normals.get(i)))
-        .collect();
-    tree.set_diffuse(Some(diffuse))
-        .map_err(|e| RenderError::new(crate::RenderErrorKind::Tree(e.to_string())))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn lights_validate() {
-        assert!(Light::new([0.0; 3], 1.0).is_err());
-        assert!(Light::new([f64::NAN, 1.0, 0.0], 1.0).is_err());
-        assert!(Light::new([0.0, 1.0, 0.0], -1.0).is_err());
-        let l = Light::new([0.0, 2.0, 0.0], 0.5).unwrap();
-        assert_eq!(l.dir(), [0.0, 1.0, 0.0]);
-        assert!(Lights::new(vec![], 0.2).is_err());
-        assert!(Lights::new(vec![l; 5], 0.2).is_err());
-        assert!(Lights::new(vec![l], 1.5).is_err());
-        let ls = Lights::new(vec![l; 4], 0.25).unwrap();
-        assert_eq!(ls.intensity([0.0, -1.0, 0.0]), 0.25);
-        assert_eq!(ls.intensity([0.0, 1.0, 0.0]), 1.0);
-        assert_eq!(ls.intensity_u8([1.0, 0.0, 0.0]), 64);
-    }
 
     #[test]
     fn entry_face_is_the_last_slab_entered() {

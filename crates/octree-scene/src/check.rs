@@ -7,7 +7,8 @@
 use std::path::Path;
 
 use octree_core::MAX_DEPTH;
-use octree_render::{Camera, Light, MAX_IMAGE_SIDE, MAX_LIGHTS};
+use octree_light::{Light, MAX_LIGHTS};
+use octree_render::{Camera, MAX_IMAGE_SIDE};
 
 use crate::build::{expr_of, fit};
 use crate::data::{self, Ctx};

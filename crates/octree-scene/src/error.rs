@@ -57,12 +57,19 @@ pub enum SceneErrorKind {
         /// The importer's error (it names the data file).
         source: octree_sources::Error,
     },
-    /// Building the tree failed.
+    /// Building or combining the trees failed.
     Build {
         /// The scene file.
         file: String,
-        /// The builder's message.
-        message: String,
+        /// The builder's or the combination's error.
+        source: octree_core::Error,
+    },
+    /// Filling the precomputed diffuse channel failed.
+    Lighting {
+        /// The scene file.
+        file: String,
+        /// The lighting error.
+        source: octree_light::LightError,
     },
 }
 
@@ -106,7 +113,8 @@ impl fmt::Display for SceneError {
             }
             SceneErrorKind::Invalid { file, field, message } => write!(f, "{file}: field `{field}`: {message}"),
             SceneErrorKind::Data { file, field, source } => write!(f, "{file}: field `{field}`: {source}"),
-            SceneErrorKind::Build { file, message } => write!(f, "{file}: cannot build the tree: {message}"),
+            SceneErrorKind::Build { file, source } => write!(f, "{file}: cannot build the tree: {source}"),
+            SceneErrorKind::Lighting { file, source } => write!(f, "{file}: cannot light the tree: {source}"),
         }
     }
 }
@@ -116,6 +124,8 @@ impl std::error::Error for SceneError {
         match &self.kind {
             SceneErrorKind::Io { source, .. } => Some(source),
             SceneErrorKind::Data { source, .. } => Some(source),
+            SceneErrorKind::Build { source, .. } => Some(source),
+            SceneErrorKind::Lighting { source, .. } => Some(source),
             _ => None,
         }
     }

@@ -38,7 +38,8 @@ use std::path::{Path, PathBuf};
 use octree_core::{
     BuildOptions, ChannelSpec, ColourEncoding, Form, Frame, NormalEncoding, Progress, Solid, SurfaceEncoding, Tree,
 };
-use octree_render::{Camera, Light, Lighting, Lights, Shading};
+use octree_light::{Light, Lights};
+use octree_render::{Camera, Lighting, Shading};
 
 use crate::build::{Expr, build_expr, expr_of, fit};
 use crate::check::check;
@@ -251,37 +252,41 @@ impl Scene {
     ///
     /// # Errors
     /// `Data` or `Invalid` as [`Scene::solid`]; `Build` with the builder's
-    /// or the combination's message.
+    /// or the combination's error as its source; `Lighting` when the diffuse
+    /// channel cannot be filled.
     pub fn build(
         &self,
         threads: usize,
         form: Option<Form>,
         progress: &(dyn Fn(Progress) + Sync),
     ) -> Result<Tree, SceneError> {
-        let build_err = |message: String| {
+        let build_err = |source: octree_core::Error| {
             SceneError::new(SceneErrorKind::Build {
                 file: self.file.clone(),
-                message,
+                source,
             })
         };
         let (expr, frame) = self.expr()?;
         let mut opts = self.build_options(threads, form);
         opts.frame = Some(frame);
         let mut tree = match expr {
-            Expr::Leaf(solid) => {
-                octree_core::build(solid.as_ref(), &opts, progress).map_err(|e| build_err(e.to_string()))?
-            }
+            Expr::Leaf(solid) => octree_core::build(solid.as_ref(), &opts, progress).map_err(build_err)?,
             csg @ Expr::Csg(..) => {
                 let want = opts.form;
                 opts.form = Form::Volume;
                 let n = csg.n_leaves();
                 let mut k = 0;
-                let t = build_expr(&csg, &opts, progress, &mut k, n).map_err(|e| build_err(e.to_string()))?;
+                let t = build_expr(&csg, &opts, progress, &mut k, n).map_err(build_err)?;
                 if want == Form::Shell { t.to_shell() } else { t }
             }
         };
         if self.def.lighting == LightingDef::Precomputed {
-            octree_render::precompute_diffuse(&mut tree, &self.lights()).map_err(|e| build_err(e.to_string()))?;
+            octree_light::precompute_diffuse(&mut tree, &self.lights()).map_err(|source| {
+                SceneError::new(SceneErrorKind::Lighting {
+                    file: self.file.clone(),
+                    source,
+                })
+            })?;
         }
         Ok(tree)
     }
