@@ -109,6 +109,18 @@ enum ScheduleArg {
     Exact,
 }
 
+impl ScheduleArg {
+    /// The name `octree_render::schedule_by_name` knows it by.
+    fn name(self) -> &'static str {
+        match self {
+            ScheduleArg::Full => "full",
+            ScheduleArg::Linear => "linear",
+            ScheduleArg::Area => "area",
+            ScheduleArg::Exact => "exact",
+        }
+    }
+}
+
 /// Tree forms for `--form`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum FormArg {

@@ -5,9 +5,8 @@
 use std::io::Write;
 
 use octree_render::{
-    Coherence, CoherentSchedule, Comparison, EXACT_BLOCK, ExactSchedule, FrameStats, FullSchedule, PAPER_SPACING,
-    RenderOptions, RenderProgress, RenderedFrame, Schedule, compare, render_direct, render_with_progress, write_depth,
-    write_ids, write_png,
+    Comparison, FrameStats, FullSchedule, RenderOptions, RenderProgress, RenderedFrame, Schedule, compare,
+    render_direct, render_with_progress, schedule_by_name, write_depth, write_ids, write_png,
 };
 use serde::Serialize;
 
@@ -59,12 +58,7 @@ fn ray_cast(
 fn check_flags(a: &RenderArgs) -> Result<(), CliError> {
     let bad = |m: String| Err(CliError(m));
     let lod = a.lod > 0.0;
-    let name = |s: ScheduleArg| match s {
-        ScheduleArg::Full => "full",
-        ScheduleArg::Linear => "linear",
-        ScheduleArg::Area => "area",
-        ScheduleArg::Exact => "exact",
-    };
+    let name = ScheduleArg::name;
     if a.direct
         && let Some(s) = a.schedule
     {
@@ -149,18 +143,11 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         // A built scene (an .oct file came truncated from the loader).
         loaded.tree = loaded.tree.truncated(d);
     }
-    let coherent =
-        |kind: Coherence| CoherentSchedule::new(kind, a.spacing.unwrap_or(PAPER_SPACING), a.colour_tolerance);
-    let schedule: Box<dyn Schedule> = match a.schedule.unwrap_or(ScheduleArg::Full) {
-        ScheduleArg::Full => Box::new(FullSchedule),
-        ScheduleArg::Linear => Box::new(coherent(Coherence::Linear)),
-        ScheduleArg::Area => Box::new(coherent(Coherence::Area)),
-        ScheduleArg::Exact => Box::new(ExactSchedule::new(a.spacing.unwrap_or(EXACT_BLOCK))),
-    };
     let schedule: Box<dyn Schedule> = if a.lod > 0.0 {
         Box::new(octree_render::LodSchedule { threshold: a.lod })
     } else {
-        schedule
+        let name = a.schedule.unwrap_or(ScheduleArg::Full).name();
+        schedule_by_name(name, a.spacing, a.colour_tolerance)?
     };
     let opts = RenderOptions {
         threads,

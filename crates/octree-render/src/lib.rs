@@ -4,7 +4,8 @@
 //! projection, one primary ray per pixel centre), shading (Lambert plus
 //! ambient from stored normals, or from a precomputed diffuse channel: the
 //! paper's two lighting modes), the pixel-scheduler interface that coherence
-//! schedules plug into ([`Schedule`], with [`FullSchedule`] as full tracing),
+//! schedules plug into ([`Schedule`], with [`FullSchedule`] as full tracing;
+//! [`schedule_by_name`] the one mapping from a name and options to one),
 //! parallel frames on a local thread pool, frame statistics, the paper's
 //! back-to-front direct renderer for comparison, frame comparison (differing
 //! pixels, PSNR) and atomic image output.
@@ -33,6 +34,7 @@ pub mod error;
 pub mod exact;
 pub mod lod;
 mod math;
+pub mod named;
 pub mod output;
 pub mod render;
 pub mod schedule;
@@ -45,6 +47,7 @@ pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
 pub use exact::{EXACT_BLOCK, ExactSchedule};
 pub use lod::{LodSchedule, NODE_ID, shade_node};
+pub use named::{SCHEDULE_NAMES, SPACINGS, schedule_by_name};
 /// Lights and the precomputed diffuse channel live below the renderer, in
 /// `octree-light`; they are re-exported here for callers that render.
 pub use octree_light::{Light, LightError, Lights, MAX_LIGHTS, precompute_diffuse};

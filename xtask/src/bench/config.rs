@@ -107,7 +107,14 @@ pub const CONFIG: &str = "benches/scenes/rows.json";
 pub fn load(root: &Path) -> anyhow::Result<Config> {
     let path = root.join(CONFIG);
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{CONFIG}: not a valid benchmark configuration"))
+    let cfg: Config =
+        serde_json::from_str(&text).with_context(|| format!("{CONFIG}: not a valid benchmark configuration"))?;
+    for (name, s) in [("full", &cfg.full), ("quick", &cfg.quick)] {
+        // The schedules' own check (`schedule_by_name`), at load rather than mid-run.
+        octree_render::schedule_by_name("area", Some(s.spacing), s.colour_tolerance)
+            .with_context(|| format!("{CONFIG}: `{name}.spacing` or `{name}.colour_tolerance`"))?;
+    }
+    Ok(cfg)
 }
 
 /// The first candidate that exists, workspace-relative and absolute.

@@ -9,8 +9,8 @@ use std::time::Instant;
 
 use octree_core::{ColourFilter, Form, NodeKind, ROOT_EDGE, Tree};
 use octree_render::{
-    Camera, Coherence, CoherentSchedule, ExactSchedule, FrameContext, FullSchedule, LodSchedule, MISS, PixelResult,
-    Provenance, RenderOptions, RenderedFrame, Schedule, Shading, Tile, TileOut, compare, render, render_direct,
+    Camera, FrameContext, LodSchedule, MISS, PixelResult, Provenance, RenderOptions, RenderedFrame, Schedule, Shading,
+    Tile, TileOut, compare, render, render_direct, schedule_by_name,
 };
 use octree_scene::Scene;
 use octree_trace::Stats;
@@ -63,17 +63,21 @@ pub enum Renderer {
     Direct,
 }
 
+/// The renderer of column `key` (see [`COLUMNS`]); the schedules by
+/// `octree_render::schedule_by_name`, as the CLI's `--schedule` makes them.
+/// `spacing` and `tolerance` were checked when the configuration loaded.
 pub fn renderer(key: &str, spacing: u32, tolerance: u8) -> Renderer {
+    let named = |name: &str, spacing, tolerance| {
+        Renderer::Traced(schedule_by_name(name, spacing, tolerance).expect("config::load checked the settings"))
+    };
     match key {
-        "full" => Renderer::Traced(Box::new(FullSchedule)),
-        "linear" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Linear, spacing, 0))),
-        "area" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Area, spacing, 0))),
-        "area+colour" => Renderer::Traced(Box::new(CoherentSchedule::new(Coherence::Area, spacing, tolerance))),
-        // The exact schedule's blocks are its own parameter (not the paper's
-        // reference spacing): its default.
-        "exact" => Renderer::Traced(Box::new(ExactSchedule::default())),
         "direct" => Renderer::Direct,
         "float" => Renderer::Traced(Box::new(FloatSchedule)),
+        "area+colour" => named("area", Some(spacing), tolerance),
+        "linear" | "area" => named(key, Some(spacing), 0),
+        // The exact schedule's blocks are its own parameter (not the paper's
+        // reference spacing): its default.
+        "full" | "exact" => named(key, None, 0),
         other => unreachable!("unknown column {other}"),
     }
 }
