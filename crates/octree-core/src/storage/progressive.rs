@@ -15,16 +15,17 @@
 //! the molecule the file is 1.5 times the plain one (`docs/FORMAT.md`,
 //! section 9).
 //!
-//! Not here: the version-1 codec (`storage`), truncation (`lod`).
+//! Not here: the version-1 codec (`v1`, which knows nothing of this
+//! container), truncation (`lod`).
 
 use std::fs;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
+use super::bytes::crc32;
 use crate::error::{Error, ErrorKind};
 use crate::frame::MAX_DEPTH;
 use crate::lod::ColourFilter;
-use crate::storage::crc32;
 use crate::tree::Tree;
 
 /// The first eight bytes of a progressive `.oct` file.
@@ -93,7 +94,7 @@ impl Tree {
     /// [`ErrorKind::Io`], with the path.
     pub fn save_progressive(&self, path: &Path, filter: ColourFilter) -> Result<u64, Error> {
         let bytes = self.to_progressive_bytes(filter);
-        crate::storage::write_atomic(path, &bytes).map_err(|e| Error::from(e).with_path(path))?;
+        super::file::write_atomic(path, &bytes).map_err(|e| Error::from(e).with_path(path))?;
         Ok(bytes.len() as u64)
     }
 
@@ -131,7 +132,7 @@ impl Tree {
         // sections are not read (that would read the whole file); `Tree::load`
         // checks every CRC of every level.
         for l in levels.iter().filter(|l| l.offset != level.offset) {
-            let mut head = vec![0u8; (crate::storage::HEADER_LEN as u64).min(l.len) as usize];
+            let mut head = vec![0u8; (super::v1::HEADER_LEN as u64).min(l.len) as usize];
             f.seek(SeekFrom::Start(l.offset)).map_err(|e| at(Error::from(e)))?;
             f.read_exact(&mut head).map_err(|e| at(Error::from(e)))?;
             check_level_header(&head, *l).map_err(at)?;
@@ -172,7 +173,7 @@ fn open_index(path: &Path) -> Result<(fs::File, u64, Option<Vec<Level>>), Error>
 /// One level's image: a version-1 file (a nested container is not a
 /// level) whose tree has the index's depth.
 fn read_level(img: &[u8], level: Level) -> Result<Tree, Error> {
-    let t = crate::storage::decode(img)?;
+    let t = super::v1::decode(img)?;
     if t.depth() != level.depth {
         return Err(Error::corrupt(
             format!("level {}", level.depth),
@@ -182,12 +183,12 @@ fn read_level(img: &[u8], level: Level) -> Result<Tree, Error> {
     Ok(t)
 }
 
-/// A level's header (its first bytes, at most [`crate::storage::HEADER_LEN`])
+/// A level's header (its first bytes, at most [`HEADER_LEN`](super::HEADER_LEN))
 /// checked, and its depth and length equal to the index's. Errors name the
 /// level.
 fn check_level_header(head: &[u8], level: Level) -> Result<(), Error> {
     let name = format!("level {}", level.depth);
-    let (depth, len) = crate::storage::check_header(head).map_err(|e| in_level(e, &name))?;
+    let (depth, len) = super::v1::check_header(head).map_err(|e| in_level(e, &name))?;
     if depth != level.depth || len != level.len {
         return Err(Error::corrupt(
             name,
@@ -228,7 +229,7 @@ pub(crate) fn last_level(bytes: &[u8]) -> Result<Tree, Error> {
     for l in coarser {
         let img = slice(l);
         check_level_header(img, *l)?;
-        crate::storage::check_crcs(img).map_err(|e| in_level(e, &format!("level {}", l.depth)))?;
+        super::v1::check_crcs(img).map_err(|e| in_level(e, &format!("level {}", l.depth)))?;
     }
     read_level(slice(last), *last)
 }

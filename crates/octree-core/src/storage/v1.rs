@@ -1,5 +1,4 @@
-//! The `.oct` file format: a [`Tree`] to and from bytes, and atomic saving
-//! and loading of files.
+//! The version-1 `.oct` image: a [`Tree`] to and from bytes.
 //!
 //! The byte-level specification is `docs/FORMAT.md`; this module is its only
 //! implementation and the two must change together. In short: an 8-byte
@@ -17,15 +16,11 @@
 //! and the result goes through [`Tree::from_bfs`], which validates the
 //! structure. Any fault is a typed [`Error`]; nothing here panics on input.
 //!
-//! Not here: which files a program reads or where it keeps them (the caller
-//! picks the path); memory mapping; the progressive container and partial
-//! loads (`progressive`, which stores version-1 images).
+//! Not here: the byte reader and CRC-32 (`bytes`), files (`file`), the
+//! progressive container built of version-1 images (`progressive`, which
+//! uses this module; this module knows nothing of it).
 
-use std::fs;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
-
+use super::bytes::{Crc32, Reader, crc32, le_u32, le_u64, truncated};
 use crate::channel::{Channels, ColourEncoding, Colours, NormalEncoding, Normals};
 use crate::error::{Error, ErrorKind};
 use crate::frame::{Frame, MAX_DEPTH};
@@ -442,66 +437,10 @@ impl Layout {
     }
 }
 
-impl Tree {
-    /// The tree as an `.oct` file (`docs/FORMAT.md`), compressed at
-    /// [`ZSTD_LEVEL`]. The bytes depend only on the tree: equal trees give
-    /// equal bytes.
-    ///
-    /// # Panics
-    /// Only if zstd fails on an in-memory buffer (out of memory).
-    pub fn to_bytes(&self) -> Vec<u8> {
-        encode(self, ZSTD_LEVEL)
-    }
-
-    /// A tree from the bytes of an `.oct` file, validated completely.
-    ///
-    /// Memory: at most the decoded size of the sections (bounded by
-    /// [`MAX_DECODED_BYTES`] and by [`MAX_EXPANSION`] times the input length)
-    /// plus the tree itself.
-    ///
-    /// # Errors
-    /// [`ErrorKind::NotOct`] for a wrong magic, [`ErrorKind::Version`] for an
-    /// unknown version, [`ErrorKind::Truncated`] for bytes that end early,
-    /// [`ErrorKind::Checksum`] for a header or section whose CRC does not
-    /// match, [`ErrorKind::Corrupt`] for any field or structure that cannot
-    /// be right (trailing bytes, lengths that disagree with the header, bad
-    /// zstd data, broken tree invariants).
-    pub fn from_bytes(bytes: &[u8]) -> Result<Tree, Error> {
-        if crate::progressive::is_progressive(bytes) {
-            // A progressive file (`progressive`): its last level is the tree.
-            return crate::progressive::last_level(bytes);
-        }
-        decode(bytes)
-    }
-
-    /// Write the tree to `path` atomically: the bytes go to a new temporary
-    /// file in the same folder, which is flushed to disk (`fsync`) and then
-    /// renamed over `path`. On failure the temporary file is removed and
-    /// whatever was at `path` is untouched. Returns the bytes written.
-    ///
-    /// # Errors
-    /// [`ErrorKind::Io`], with [`Error::path`] naming `path`.
-    pub fn save(&self, path: &Path) -> Result<u64, Error> {
-        let bytes = self.to_bytes();
-        write_atomic(path, &bytes).map_err(|e| Error::from(e).with_path(path))?;
-        Ok(bytes.len() as u64)
-    }
-
-    /// Read and validate the `.oct` file at `path`.
-    ///
-    /// # Errors
-    /// [`ErrorKind::Io`] if the file cannot be read, or any error of
-    /// [`Tree::from_bytes`]; either way [`Error::path`] names `path`.
-    pub fn load(path: &Path) -> Result<Tree, Error> {
-        let bytes = fs::read(path).map_err(|e| Error::from(e).with_path(path))?;
-        Tree::from_bytes(&bytes).map_err(|e| e.with_path(path))
-    }
-}
-
 // ---------------------------------------------------------------------------
 // Writing
 
-fn encode(tree: &Tree, level: i32) -> Vec<u8> {
+pub(super) fn encode(tree: &Tree, level: i32) -> Vec<u8> {
     let layout = Layout::of(tree);
     let masks = tree.masks();
     let order = LeafOrder::of(tree.root(), &masks, tree.n_leaves() as usize)
@@ -669,57 +608,6 @@ fn zigzag_delta_u32(v: &[u32]) -> Vec<u32> {
             ((d << 1) ^ (d >> 31)) as u32
         })
         .collect()
-}
-
-/// Write `bytes` to `path` through a fresh temporary file beside it.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let (tmp_path, mut file) = create_temp(dir, name)?;
-    let res = file.write_all(bytes).and_then(|()| file.sync_all()).and_then(|()| {
-        drop(file);
-        fs::rename(&tmp_path, path)
-    });
-    if let Err(e) = res {
-        // Best effort: the original error is the one worth reporting.
-        let _ = fs::remove_file(&tmp_path);
-        return Err(e);
-    }
-    sync_dir(dir);
-    Ok(())
-}
-
-/// A new file `.<name>.<pid>.<n>.tmp` in `dir`, created exclusively so that
-/// concurrent writers (threads or processes) never share one.
-fn create_temp(dir: &Path, name: &std::ffi::OsStr) -> io::Result<(PathBuf, fs::File)> {
-    static NEXT: AtomicU64 = AtomicU64::new(0);
-    let mut tries = 0;
-    loop {
-        let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{}.{}.{n}.tmp", name.to_string_lossy(), std::process::id()));
-        match fs::OpenOptions::new().write(true).create_new(true).open(&tmp) {
-            Ok(f) => return Ok((tmp, f)),
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && tries < 100 => tries += 1,
-            Err(e) => return Err(e),
-        }
-    }
-}
-
-/// Flush the folder entry of a rename to disk where the platform allows it.
-/// Best effort: the file itself is complete and in place already, and some
-/// file systems refuse to sync a folder.
-fn sync_dir(dir: &Path) {
-    #[cfg(unix)]
-    if let Ok(d) = fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
-    #[cfg(not(unix))]
-    let _ = dir;
 }
 
 // ---------------------------------------------------------------------------
@@ -1372,136 +1260,9 @@ impl OneByte for Vec<[u8; 1]> {
     }
 }
 
-/// A cursor over input bytes whose every read is bounds-checked.
-struct Reader<'a> {
-    bytes: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn new(bytes: &'a [u8]) -> Reader<'a> {
-        Reader { bytes, pos: 0 }
-    }
-
-    fn remaining(&self) -> usize {
-        self.bytes.len() - self.pos
-    }
-
-    /// The next `n` bytes.
-    ///
-    /// # Errors
-    /// `ErrorKind::Truncated` naming `what` if fewer remain.
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], Error> {
-        let s = self
-            .bytes
-            .get(self.pos..)
-            .and_then(|rest| rest.get(..n))
-            .ok_or_else(|| truncated(what))?;
-        self.pos += n;
-        Ok(s)
-    }
-
-    fn u8(&mut self, what: &str) -> Result<u8, Error> {
-        Ok(self.take(1, what)?.first().copied().unwrap_or_default())
-    }
-
-    fn u16(&mut self, what: &str) -> Result<u16, Error> {
-        let s = self.take(2, what)?;
-        Ok(u16::from_le_bytes([s[0], s[1]]))
-    }
-
-    fn u32(&mut self, what: &str) -> Result<u32, Error> {
-        Ok(le_u32(self.take(4, what)?))
-    }
-
-    fn u64(&mut self, what: &str) -> Result<u64, Error> {
-        Ok(le_u64(self.take(8, what)?))
-    }
-
-    fn f64(&mut self, what: &str) -> Result<f64, Error> {
-        Ok(f64::from_bits(self.u64(what)?))
-    }
-}
-
-/// Little-endian `u32` from the first four bytes of `s` (zero-padded if
-/// shorter; callers pass exactly four).
-fn le_u32(s: &[u8]) -> u32 {
-    let mut a = [0u8; 4];
-    for (d, &b) in a.iter_mut().zip(s) {
-        *d = b;
-    }
-    u32::from_le_bytes(a)
-}
-
-/// Little-endian `u64` from the first eight bytes of `s` (zero-padded if
-/// shorter; callers pass exactly eight).
-fn le_u64(s: &[u8]) -> u64 {
-    let mut a = [0u8; 8];
-    for (d, &b) in a.iter_mut().zip(s) {
-        *d = b;
-    }
-    u64::from_le_bytes(a)
-}
-
-fn truncated(what: &str) -> Error {
-    Error::new(ErrorKind::Truncated { what: what.into() })
-}
-
-/// CRC-32 as in zlib, PNG and gzip (CRC-32/ISO-HDLC: reflected polynomial
-/// `0xEDB88320`, initial value and final XOR `0xFFFFFFFF`). Byte-at-a-time
-/// with a 1 KiB table built at compile time: a few hundred MB/s, against
-/// compressed sections of a few MB.
-#[derive(Clone, Copy)]
-struct Crc32(u32);
-
-const CRC_TABLE: [u32; 256] = {
-    let mut t = [0u32; 256];
-    let mut i = 0;
-    while i < 256 {
-        let mut c = i as u32;
-        let mut k = 0;
-        while k < 8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
-            k += 1;
-        }
-        t[i] = c;
-        i += 1;
-    }
-    t
-};
-
-impl Crc32 {
-    fn new() -> Crc32 {
-        Crc32(!0)
-    }
-
-    fn update(mut self, bytes: &[u8]) -> Crc32 {
-        for &b in bytes {
-            self.0 = CRC_TABLE[((self.0 ^ b as u32) & 0xFF) as usize] ^ (self.0 >> 8);
-        }
-        self
-    }
-
-    fn finish(self) -> u32 {
-        !self.0
-    }
-}
-
-/// CRC-32 of `bytes` (see [`Crc32`]).
-pub fn crc32(bytes: &[u8]) -> u32 {
-    Crc32::new().update(bytes).finish()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn crc32_check_value() {
-        // The standard check value of CRC-32/ISO-HDLC.
-        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
-        assert_eq!(crc32(b""), 0);
-    }
 
     #[test]
     fn transforms_invert() {
