@@ -6,8 +6,8 @@
 //! breadth-first order; concatenating the levels gives the final layout with
 //! no pointer tree in between.
 //!
-//! Not here: concrete sources beyond the two exact test solids (see `solid`
-//! and the scene crate).
+//! Not here: the [`Solid`] trait and the exact test solids (`solid`), data
+//! sources (`octree-sources`).
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -16,56 +16,9 @@ use crate::channel::{ChannelSpec, Channels, Colours, Normals};
 use crate::error::{Error, ErrorKind};
 use crate::frame::{Aabb, CellBox, Frame, MAX_DEPTH};
 use crate::node::{Masks, NodeKind};
+use crate::solid::{Class, Solid};
 use crate::surface::{SurfaceFit, Surfaces};
 use crate::tree::{Form, Root, Tree};
-
-/// How a solid sees a closed cell box.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Class {
-    /// The box does not meet the solid's interior.
-    Outside,
-    /// The closed box lies strictly inside the solid: it does not touch the
-    /// surface.
-    Inside,
-    /// Anything else, or not known: the builder subdivides.
-    Boundary,
-}
-
-/// Attributes of the surface inside a boundary cell.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Surface {
-    /// Outward unit normal.
-    pub normal: [f32; 3],
-    /// Colour.
-    pub colour: [u8; 3],
-}
-
-/// Anything that can classify a box conservatively and describe its surface.
-///
-/// Contract: `classify` may answer `Boundary` when unsure, but `Outside` and
-/// `Inside` must be true; and it must be monotone (a box inside an `Outside`
-/// box is `Outside`, inside an `Inside` box is `Inside`).
-pub trait Solid: Sync {
-    /// World bounds of the solid (used to fit the frame).
-    fn bounds(&self) -> Aabb;
-    /// Classify a closed world box.
-    fn classify(&self, b: &Aabb) -> Class;
-    /// Normal and colour of the surface in a boundary box.
-    fn surface(&self, b: &Aabb) -> Surface;
-    /// A local depth limit below the build depth (for scenes that mix
-    /// depths, such as terrain and buildings); `None` keeps the build depth.
-    fn depth_limit(&self, _b: &Aabb) -> Option<u8> {
-        None
-    }
-    /// Append points of the solid's surface that lie in the closed box `b`
-    /// (a boundary leaf's cell), for fitting the surface channel's plane
-    /// (`crate::surface`); called only when a scene asks for that channel.
-    /// The points are where the surface crosses the `lines x lines` grid of
-    /// axis-aligned lines along each axis of `surface::sample_lines`. A
-    /// solid that appends nothing leaves the cell without a plane: its hit
-    /// stays the cell's entry.
-    fn surface_points(&self, _b: &Aabb, _lines: usize, _out: &mut Vec<[f64; 3]>) {}
-}
 
 /// What to build.
 #[derive(Clone, Copy, Debug)]

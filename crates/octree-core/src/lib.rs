@@ -30,14 +30,14 @@ pub mod storage;
 pub mod surface;
 pub mod tree;
 
-pub use build::{BuildOptions, Class, Progress, Solid, Surface, build};
+pub use build::{BuildOptions, Progress, build};
 pub use channel::{ChannelSpec, Channels, ColourEncoding, Colours, NormalEncoding, Normals};
 pub use csg::{Op, combine};
 pub use error::{Error, ErrorKind};
 pub use frame::{Aabb, CellBox, Frame, MAX_DEPTH, ROOT_EDGE, ROOT_LOG2, child_index};
 pub use lod::{Aggregates, ColourFilter};
 pub use node::{Child, Masks, Node, NodeKind};
-pub use solid::{BoxSolid, Sphere, Union};
+pub use solid::{BoxSolid, Class, Solid, Sphere, Surface, Union};
 pub use storage::progressive::{self, Level};
 pub use surface::{SurfaceEncoding, SurfaceFit, Surfaces};
 pub use tree::{Form, KindCounts, Memory, Root, Tree};
