@@ -186,7 +186,7 @@ struct RenderArgs {
     lod: f64,
     /// Render the tree truncated to depth D (nodes at D become leaves carrying their aggregates). From a
     /// progressive .oct file (`octree build --progressive`) only the levels up to D are read.
-    #[arg(long, value_name = "D", value_parser = clap::value_parser!(u8).range(0..=14))]
+    #[arg(long, value_name = "D", value_parser = clap::value_parser!(u8).range(0..=octree_core::MAX_DEPTH as i64))]
     max_depth: Option<u8>,
     /// Hit the voxels, not the surface: ignore the tree's sub-voxel surface planes
     /// (`channels.surface`). By default a tree with that channel puts each hit on its leaf's plane and

@@ -173,7 +173,8 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     let verify = match &full {
         Some(f) => {
             // Depth errors in voxels of the tree's depth limit, world units.
-            let voxel = (1u32 << (14 - loaded.tree.depth() as u32)) as f64 / loaded.tree.frame().scale();
+            let voxel =
+                (1u32 << (octree_core::ROOT_LOG2 - loaded.tree.depth() as u32)) as f64 / loaded.tree.frame().scale();
             Some(compare(&frame, f)?.with_depth_error(&frame, f, voxel))
         }
         None => None,

@@ -8,18 +8,20 @@
 //!
 //! Not here: rays (the caller picks the point), certificates (`beam`).
 
-use octree_core::{CellBox, Child, MAX_DEPTH, ROOT_EDGE, Tree};
+use octree_core::{CellBox, Child, MAX_DEPTH, ROOT_EDGE, Tree, child_index_at};
 use octree_trace::Resume;
 
-/// Entries of a branch: nodes live at depths `0..MAX_DEPTH`.
-const BRANCH: usize = MAX_DEPTH as usize;
+/// Depths that can hold a node, `0..MAX_DEPTH` (a node at `MAX_DEPTH - 1`
+/// has unit voxels for children): the entries of the located branch. (The
+/// traversal's own branch, `octree_trace`'s `BRANCH`, has one entry more.)
+const NODE_DEPTHS: usize = MAX_DEPTH as usize;
 
 /// The branch of nodes holding the last point located.
 #[derive(Clone, Debug)]
 pub struct Locator<'a> {
     tree: &'a Tree,
-    nodes: [u32; BRANCH],
-    cells: [CellBox; BRANCH],
+    nodes: [u32; NODE_DEPTHS],
+    cells: [CellBox; NODE_DEPTHS],
     /// Valid entries of `nodes` / `cells` (0: the root is not a node).
     len: usize,
     /// The last point, integer units (each below `ROOT_EDGE`).
@@ -33,8 +35,8 @@ impl<'a> Locator<'a> {
     pub fn new(tree: &'a Tree) -> Locator<'a> {
         let mut l = Locator {
             tree,
-            nodes: [0; BRANCH],
-            cells: [CellBox::ROOT; BRANCH],
+            nodes: [0; NODE_DEPTHS],
+            cells: [CellBox::ROOT; NODE_DEPTHS],
             len: 0,
             last: [0; 3],
             steps: 0,
@@ -75,10 +77,9 @@ impl<'a> Locator<'a> {
         loop {
             self.steps += 1;
             let n = self.tree.node(self.nodes[d]);
-            let shift = MAX_DEPTH as usize - 1 - d;
-            let c = (((q[0] >> shift) & 1) << 2 | ((q[1] >> shift) & 1) << 1 | ((q[2] >> shift) & 1)) as u8;
+            let c = child_index_at(q, d as u8);
             match n.child(c) {
-                Child::Node(j) if d + 1 < BRANCH => {
+                Child::Node(j) if d + 1 < NODE_DEPTHS => {
                     self.nodes[d + 1] = j;
                     self.cells[d + 1] = self.cells[d].child(c);
                     d += 1;

@@ -25,6 +25,16 @@ pub const fn child_index(x: bool, y: bool, z: bool) -> u8 {
     ((x as u8) << 2) | ((y as u8) << 1) | (z as u8)
 }
 
+/// The child of a node at depth `depth` (`< MAX_DEPTH`) that holds the
+/// integer point `q` (each coordinate below [`ROOT_EDGE`]): bit
+/// `MAX_DEPTH - 1 - depth` of each coordinate, as [`child_index`] orders
+/// them. O(1).
+#[inline]
+pub const fn child_index_at(q: [u32; 3], depth: u8) -> u8 {
+    let s = MAX_DEPTH - 1 - depth;
+    ((((q[0] >> s) & 1) << 2) | (((q[1] >> s) & 1) << 1) | ((q[2] >> s) & 1)) as u8
+}
+
 /// The upper-half flag of `child` along `axis` (0 = X, 1 = Y, 2 = Z).
 #[inline]
 pub const fn child_bit(child: u8, axis: usize) -> u32 {
@@ -234,6 +244,19 @@ mod tests {
     #[test]
     fn child_numbering_matches_paper() {
         assert_eq!(child_index(true, false, false), 4);
+        // The point's child at every depth is the child whose cell holds it.
+        let q = [9306, 7679, 4850];
+        let mut cell = CellBox::ROOT;
+        for depth in 0..MAX_DEPTH {
+            let c = child_index_at(q, depth);
+            cell = cell.child(c);
+            let (o, e) = (cell.origin(), cell.edge());
+            assert!(
+                (0..3).all(|a| o[a] <= q[a] && q[a] < o[a] + e),
+                "depth {depth}: {cell:?}"
+            );
+        }
+        assert_eq!(cell.edge(), 1);
         assert_eq!(child_index(false, true, false), 2);
         assert_eq!(child_index(false, false, true), 1);
         let c = CellBox::ROOT.child(child_index(true, false, true));

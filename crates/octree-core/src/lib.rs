@@ -34,7 +34,7 @@ pub use build::{BuildOptions, Progress, build};
 pub use channel::{ChannelSpec, Channels, ColourEncoding, Colours, NormalEncoding, Normals};
 pub use csg::{Op, combine};
 pub use error::{Error, ErrorKind};
-pub use frame::{Aabb, CellBox, Frame, MAX_DEPTH, ROOT_EDGE, ROOT_LOG2, child_index};
+pub use frame::{Aabb, CellBox, Frame, MAX_DEPTH, ROOT_EDGE, ROOT_LOG2, child_index, child_index_at};
 pub use lod::{Aggregates, ColourFilter};
 pub use node::{Child, Masks, Node, NodeKind};
 pub use solid::{BoxSolid, Class, Solid, Sphere, Surface, Union};

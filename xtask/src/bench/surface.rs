@@ -28,7 +28,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use octree_core::{Form, Tree};
+use octree_core::{Form, MAX_DEPTH, Tree};
 use octree_render::{Camera, ExactSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading, render};
 use octree_scene::{Scene, Source};
 use rayon::prelude::*;
@@ -78,8 +78,8 @@ fn parse(args: &[&str]) -> anyhow::Result<Args> {
                             .with_context(|| format!("--depths: `{s}` is not a depth"))
                     })
                     .collect::<Result<_, _>>()?;
-                if let Some(d) = a.depths.iter().find(|d| !(1..=14).contains(*d)) {
-                    bail!("--depths: {d} is outside 1..=14");
+                if let Some(d) = a.depths.iter().find(|d| !(1..=MAX_DEPTH).contains(*d)) {
+                    bail!("--depths: {d} is outside 1..={MAX_DEPTH}");
                 }
             }
             "--reps" => {

@@ -40,7 +40,7 @@ fn rot(main: usize, abc: [i64; 3]) -> [i64; 3] {
 }
 
 /// The hard rays of `docs/HARD-CASES.md` sections 2.1 to 2.5 for trees of
-/// the given depth (voxel edge `v = 2^(14 - depth)` units; depth 0..=14):
+/// the given depth (voxel edge `v = 2^(MAX_DEPTH - depth)` units; depth 0..=MAX_DEPTH):
 ///
 /// - 2.1: axis-parallel rays on every axis and sign at `0, 1, v/2, v - 1,
 ///   v, v + 1, N/2 - 1, N/2, N - 1, N` and one tick off split planes; one
@@ -61,7 +61,7 @@ fn rot(main: usize, abc: [i64; 3]) -> [i64; 3] {
 /// Deterministic; a few thousand rays.
 ///
 /// # Panics
-/// If `depth > 14`.
+/// If `depth > MAX_DEPTH`.
 pub fn hard_rays(depth: u8) -> Vec<IndexRay> {
     assert!(depth <= MAX_DEPTH, "depth {depth} exceeds {MAX_DEPTH}");
     let v = N >> depth;
@@ -564,7 +564,7 @@ mod tests {
 
     #[test]
     fn hard_rays_cover_the_list() {
-        for depth in [0, 1, 3, 9, 14] {
+        for depth in [0, 1, 3, 9, MAX_DEPTH] {
             let rays = hard_rays(depth);
             assert!(rays.len() > 500, "{}", rays.len());
             assert!(rays.iter().any(|r| r.misses()));

@@ -2,7 +2,7 @@
 //! of any depth, density and form (valid by construction).
 use std::collections::VecDeque;
 
-use octree_core::{CellBox, Form, Frame, MAX_DEPTH, Masks, NodeKind, Root, Tree, child_index};
+use octree_core::{CellBox, Form, Frame, MAX_DEPTH, Masks, NodeKind, Root, Tree, child_index_at};
 
 use super::*;
 
@@ -36,13 +36,11 @@ pub fn tree_from_leaves(depth: u8, form: Form, leaves: &[(CellBox, NodeKind)]) -
         );
         let mut slot = &mut root;
         for level in 0..cell.depth() {
-            let shift = MAX_DEPTH - level - 1;
-            let bits = cell.origin().map(|o| (o >> shift) & 1 == 1);
             if let Slot::Empty = slot {
                 *slot = Slot::empty_node();
             }
             slot = match slot {
-                Slot::Node(children) => &mut children[child_index(bits[0], bits[1], bits[2]) as usize],
+                Slot::Node(children) => &mut children[child_index_at(cell.origin(), level) as usize],
                 _ => panic!("leaf {cell:?} lies inside another leaf"),
             };
         }
@@ -109,7 +107,7 @@ pub fn all_masks_depth1(mask: u8) -> Tree {
 /// Most intermediate nodes [`random_tree`] makes.
 const MAX_RANDOM_NODES: usize = 1536;
 
-/// A random tree of the given depth limit (0..=14), leaves at mixed depths
+/// A random tree of the given depth limit (0..=MAX_DEPTH), leaves at mixed depths
 /// and of mixed kinds: boundary voxels at every depth, boundary terms on the
 /// cube's faces and, for the volume form, interior voxels at the limit and
 /// interior terms above it.
@@ -128,7 +126,7 @@ const MAX_RANDOM_NODES: usize = 1536;
 /// `Tree::from_bfs` accepts the result.
 ///
 /// # Panics
-/// If `depth > 14`.
+/// If `depth > MAX_DEPTH`.
 pub fn random_tree(seed: u64, depth: u8, density: f64, form: Form) -> Tree {
     assert!(depth <= MAX_DEPTH, "depth {depth} exceeds {MAX_DEPTH}");
     let mut rng = SplitMix64::new(seed ^ 0x6F63_7472_6565);
@@ -259,13 +257,14 @@ mod tests {
     use super::*;
 
     fn child_index_of(c: CellBox) -> u8 {
+        use octree_core::child_index;
         let b = c.cell();
         child_index(b[0] == 1, b[1] == 1, b[2] == 1)
     }
 
     #[test]
     fn random_trees_are_valid_and_mixed() {
-        for depth in 0..=14u8 {
+        for depth in 0..=MAX_DEPTH {
             for seed in 0..6 {
                 for form in [Form::Shell, Form::Volume] {
                     let density = [0.05, 0.3, 0.9][seed as usize % 3];
@@ -281,7 +280,7 @@ mod tests {
                             assert!(min < depth, "mixed depths");
                         }
                         assert!(
-                            tree.nodes().len() <= MAX_RANDOM_NODES + 4 * 14,
+                            tree.nodes().len() <= MAX_RANDOM_NODES + 4 * MAX_DEPTH as usize,
                             "spine nodes ignore the cap"
                         );
                     }
