@@ -1,9 +1,10 @@
 //! # octree-render
 //!
 //! Everything between a traced ray and a picture: the camera (central
-//! projection, one primary ray per pixel centre), shading (Lambert plus
-//! ambient from stored normals, or from a precomputed diffuse channel: the
-//! paper's two lighting modes), the pixel-scheduler interface that coherence
+//! projection, one primary ray per pixel centre; [`Camera::overview`] for a
+//! tree without a scene), shading (Lambert plus ambient from stored normals,
+//! or from a precomputed diffuse channel: the paper's two lighting modes; the
+//! lights and the channel's filling live below, in `octree-light`), the pixel-scheduler interface that coherence
 //! schedules plug into ([`Schedule`], with [`FullSchedule`] as full tracing;
 //! [`schedule_by_name`] the one mapping from a name and options to one),
 //! parallel frames on a local thread pool, frame statistics, the paper's
