@@ -30,26 +30,28 @@ mod tests {
     use super::*;
     use octree_core::{BuildOptions, ChannelSpec, NormalEncoding, Sphere, build};
 
-    fn sphere(normal: Option<NormalEncoding>) -> Tree {
-        let s = Sphere {
-            centre: [0.0; 3],
-            radius: 1.0,
-            colour: [200, 80, 40],
+    /// A unit ball at depth 4 with the normal channel `normal`.
+    fn ball(normal: Option<NormalEncoding>) -> Tree {
+        let channels = ChannelSpec {
+            normal,
+            ..ChannelSpec::default()
         };
         let opts = BuildOptions {
             depth: 4,
-            channels: ChannelSpec {
-                normal,
-                ..ChannelSpec::default()
-            },
+            channels,
             ..BuildOptions::default()
         };
-        build(&s, &opts, &|_| {}).unwrap()
+        let ball = Sphere {
+            centre: [0.0; 3],
+            radius: 1.0,
+            colour: [255; 3],
+        };
+        build(&ball, &opts, &|_| {}).unwrap()
     }
 
     #[test]
     fn fills_one_byte_per_leaf_from_the_normals() {
-        let mut t = sphere(Some(NormalEncoding::F32x3));
+        let mut t = ball(Some(NormalEncoding::F32x3));
         let lights = Lights::default();
         precompute_diffuse(&mut t, &lights).unwrap();
         let ch = t.channels();
@@ -61,7 +63,7 @@ mod tests {
 
     #[test]
     fn needs_normals() {
-        let mut t = sphere(None);
+        let mut t = ball(None);
         let e = precompute_diffuse(&mut t, &Lights::default()).unwrap_err();
         assert!(matches!(e, LightError::NoNormals), "{e}");
         assert!(t.channels().diffuse.is_none());
