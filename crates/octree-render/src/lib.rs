@@ -1,10 +1,12 @@
 //! # octree-render
 //!
 //! Everything between a traced ray and a picture: the camera (central
-//! projection, one primary ray per pixel centre), shading (Lambert plus
-//! ambient from stored normals, or from a precomputed diffuse channel: the
-//! paper's two lighting modes), the pixel-scheduler interface that coherence
-//! schedules plug into ([`Schedule`], with [`FullSchedule`] as full tracing),
+//! projection, one primary ray per pixel centre; [`Camera::overview`] for a
+//! tree without a scene), shading (Lambert plus ambient from stored normals,
+//! or from a precomputed diffuse channel: the paper's two lighting modes; the
+//! lights and the channel's filling live below, in `octree-light`), the pixel-scheduler interface that coherence
+//! schedules plug into ([`Schedule`], with [`FullSchedule`] as full tracing;
+//! [`schedule_by_name`] the one mapping from a name and options to one),
 //! parallel frames on a local thread pool, frame statistics, the paper's
 //! back-to-front direct renderer for comparison, frame comparison (differing
 //! pixels, PSNR) and atomic image output.
@@ -33,6 +35,7 @@ pub mod error;
 pub mod exact;
 pub mod lod;
 mod math;
+pub mod named;
 pub mod output;
 pub mod render;
 pub mod schedule;
@@ -45,10 +48,14 @@ pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
 pub use exact::{EXACT_BLOCK, ExactSchedule};
 pub use lod::{LodSchedule, NODE_ID, shade_node};
+pub use named::{SCHEDULE_NAMES, SPACINGS, schedule_by_name};
+/// Lights and the precomputed diffuse channel live below the renderer, in
+/// `octree-light`; they are re-exported here for callers that render.
+pub use octree_light::{Light, LightError, Lights, MAX_LIGHTS, precompute_diffuse};
 pub use output::{write_atomic, write_depth, write_ids, write_png};
 pub use render::{FrameStats, RenderOptions, RenderProgress, RenderedFrame, render, render_with_progress};
 pub use schedule::{
     FrameContext, FullSchedule, MISS, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut, TileRays,
     TileStats, TraceOrigin,
 };
-pub use shade::{Light, Lighting, Lights, MAX_LIGHTS, Shading, entry_face_normal, precompute_diffuse};
+pub use shade::{Lighting, Shading, entry_face_normal};

@@ -14,26 +14,37 @@
 //! can be opened), so a malformed file or an isovalue outside the data range
 //! is reported by [`Scene::build`], naming the scene file and the field.
 //!
+//! One module per step: `schema` (the file's types), `parse` (text to
+//! schema, syntax faults by line and field), `check` (every value in range;
+//! a [`Scene`] exists only once it passed), `build` (source to solids, frame
+//! and tree), with `data` (the importers' sources) and `clip` (the clip box)
+//! under it; `error` names the file and field of every fault.
+//!
 //! What this crate must never do: trace rays or render (that is
 //! `octree-render`), print or exit (callers report its errors), panic on a
 //! bad scene file, or build a channel the scene did not ask for.
 #![forbid(unsafe_code)]
 
+mod build;
+mod check;
 mod clip;
 mod data;
 pub mod error;
+mod parse;
 pub mod schema;
 
 use std::path::{Path, PathBuf};
 
 use octree_core::{
-    Aabb, BoxSolid, BuildOptions, ChannelSpec, ColourEncoding, Form, Frame, MAX_DEPTH, NormalEncoding, Op, Progress,
-    ROOT_EDGE, Solid, Sphere, SurfaceEncoding, Tree, Union,
+    BuildOptions, ChannelSpec, ColourEncoding, Form, Frame, NormalEncoding, Progress, Solid, SurfaceEncoding, Tree,
 };
-use octree_render::{Camera, Light, Lighting, Lights, MAX_IMAGE_SIDE, MAX_LIGHTS, Shading};
+use octree_light::{Light, Lights};
+use octree_render::{Camera, Lighting, Shading};
 
-use crate::clip::{ClipSolid, intersect};
+use crate::build::{Expr, build_expr, expr_of, fit};
+use crate::check::check;
 use crate::data::Ctx;
+use crate::parse::parse_def;
 
 pub use error::{SceneError, SceneErrorKind};
 pub use schema::{
@@ -241,37 +252,41 @@ impl Scene {
     ///
     /// # Errors
     /// `Data` or `Invalid` as [`Scene::solid`]; `Build` with the builder's
-    /// or the combination's message.
+    /// or the combination's error as its source; `Lighting` when the diffuse
+    /// channel cannot be filled.
     pub fn build(
         &self,
         threads: usize,
         form: Option<Form>,
         progress: &(dyn Fn(Progress) + Sync),
     ) -> Result<Tree, SceneError> {
-        let build_err = |message: String| {
+        let build_err = |source: octree_core::Error| {
             SceneError::new(SceneErrorKind::Build {
                 file: self.file.clone(),
-                message,
+                source,
             })
         };
         let (expr, frame) = self.expr()?;
         let mut opts = self.build_options(threads, form);
         opts.frame = Some(frame);
         let mut tree = match expr {
-            Expr::Leaf(solid) => {
-                octree_core::build(solid.as_ref(), &opts, progress).map_err(|e| build_err(e.to_string()))?
-            }
+            Expr::Leaf(solid) => octree_core::build(solid.as_ref(), &opts, progress).map_err(build_err)?,
             csg @ Expr::Csg(..) => {
                 let want = opts.form;
                 opts.form = Form::Volume;
                 let n = csg.n_leaves();
                 let mut k = 0;
-                let t = build_expr(&csg, &opts, progress, &mut k, n).map_err(|e| build_err(e.to_string()))?;
+                let t = build_expr(&csg, &opts, progress, &mut k, n).map_err(build_err)?;
                 if want == Form::Shell { t.to_shell() } else { t }
             }
         };
         if self.def.lighting == LightingDef::Precomputed {
-            octree_render::precompute_diffuse(&mut tree, &self.lights()).map_err(|e| build_err(e.to_string()))?;
+            octree_light::precompute_diffuse(&mut tree, &self.lights()).map_err(|source| {
+                SceneError::new(SceneErrorKind::Lighting {
+                    file: self.file.clone(),
+                    source,
+                })
+            })?;
         }
         Ok(tree)
     }
@@ -326,508 +341,6 @@ fn for_each_city(s: &mut Source, f: &mut dyn FnMut(&mut CityDef)) {
         }
         _ => {}
     }
-}
-
-/// A loaded source: one solid, or a boolean combination of two.
-enum Expr {
-    Leaf(Box<dyn Solid + Send>),
-    Csg(Op, Box<Expr>, Box<Expr>),
-}
-
-impl Expr {
-    /// Where the result can be non-empty; `None` for nowhere.
-    fn bounds(&self) -> Option<Aabb> {
-        match self {
-            Expr::Leaf(s) => Some(s.bounds()),
-            Expr::Csg(op, a, b) => {
-                let (a, b) = (a.bounds(), b.bounds());
-                match op {
-                    Op::Union | Op::Xor => match (a, b) {
-                        (Some(a), Some(b)) => Some(Aabb::new(
-                            [0, 1, 2].map(|k| a.min[k].min(b.min[k])),
-                            [0, 1, 2].map(|k| a.max[k].max(b.max[k])),
-                        )),
-                        (a, None) => a,
-                        (None, b) => b,
-                    },
-                    Op::Intersection => intersect(&a?, &b?),
-                    Op::Difference => a,
-                }
-            }
-        }
-    }
-
-    fn n_leaves(&self) -> u64 {
-        match self {
-            Expr::Leaf(_) => 1,
-            Expr::Csg(_, a, b) => a.n_leaves() + b.n_leaves(),
-        }
-    }
-
-    /// Apply `f` to every leaf solid.
-    fn map_leaves(self, f: &mut dyn FnMut(Box<dyn Solid + Send>) -> Option<Box<dyn Solid + Send>>) -> Option<Expr> {
-        match self {
-            Expr::Leaf(s) => f(s).map(Expr::Leaf),
-            Expr::Csg(op, a, b) => {
-                let a = a.map_leaves(f);
-                let b = b.map_leaves(f);
-                match (op, a, b) {
-                    (op, Some(a), Some(b)) => Some(Expr::Csg(op, Box::new(a), Box::new(b))),
-                    // An operand clipped away entirely is empty.
-                    (Op::Union | Op::Xor | Op::Difference, Some(a), None) => Some(a),
-                    (Op::Union | Op::Xor, None, Some(b)) => Some(b),
-                    _ => None,
-                }
-            }
-        }
-    }
-}
-
-/// The frame of a loaded source, and the source with the scene's clip box
-/// applied to every leaf (clipping distributes over all four operations).
-fn fit(expr: Expr, def: &SceneDef, file: &str) -> Result<(Expr, Frame), SceneError> {
-    let no_fit = || SceneError::invalid(file, "source", "its bounds cannot be fitted into a scene box");
-    let bounds = expr.bounds().ok_or_else(no_fit)?;
-    let fixed = def.scene_box.map(|b| Aabb::new(b.min, b.max));
-    if let Some(b) = &fixed
-        && intersect(&bounds, b).is_none()
-    {
-        return Err(SceneError::invalid(
-            file,
-            "scene_box",
-            format!(
-                "the scene box {:?}..{:?} misses the source's bounds {:?}..{:?}: the tree would be empty",
-                b.min, b.max, bounds.min, bounds.max
-            ),
-        ));
-    }
-    let Some(c) = &def.clip else {
-        let frame = Frame::fit(&fixed.unwrap_or(bounds), def.margin).ok_or_else(no_fit)?;
-        return Ok((expr, frame));
-    };
-    let clip = Aabb::new(c.min, c.max);
-    let misses = || {
-        SceneError::invalid(
-            file,
-            "clip",
-            format!(
-                "the clip box {:?}..{:?} misses the source's bounds {bounds:?}",
-                c.min, c.max
-            ),
-        )
-    };
-    let clipped = intersect(&bounds, &clip).ok_or_else(misses)?;
-    // No margin: the clip faces on the longest axis are the scene box's
-    // (unless a fixed scene box is asked for).
-    let frame = match fixed {
-        Some(b) => Frame::fit(&b, def.margin),
-        None => Frame::fit(&clipped, 0.0),
-    }
-    .ok_or_else(no_fit)?;
-    let expr = expr
-        .map_leaves(&mut |s| ClipSolid::new(s, clip, &frame).map(|c| Box::new(c) as Box<dyn Solid + Send>))
-        .ok_or_else(misses)?;
-    Ok((expr, frame))
-}
-
-/// Build a combination's operands as volume trees (in `opts.frame`) and
-/// combine them. Progress runs over all `n` leaves; `k` counts those done.
-fn build_expr(
-    e: &Expr,
-    opts: &BuildOptions,
-    progress: &(dyn Fn(Progress) + Sync),
-    k: &mut u64,
-    n: u64,
-) -> Result<Tree, octree_core::Error> {
-    const UNITS: u64 = 1 << 20;
-    match e {
-        Expr::Leaf(s) => {
-            let before = *k * UNITS;
-            let t = octree_core::build(s.as_ref(), opts, &|p: Progress| {
-                progress(Progress {
-                    done: before + p.done * UNITS / p.total.max(1),
-                    total: n * UNITS,
-                })
-            })?;
-            *k += 1;
-            Ok(t)
-        }
-        Expr::Csg(op, a, b) => {
-            let ta = build_expr(a, opts, progress, k, n)?;
-            let tb = build_expr(b, opts, progress, k, n)?;
-            octree_core::combine(&ta, &tb, *op)
-        }
-    }
-}
-
-/// Options of the RON reader: `implicit_some` lets `normal: Oct16` stand for
-/// `normal: Some(Oct16)` (both are accepted).
-fn ron_options() -> ron::Options {
-    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-}
-
-fn parse_def(text: &str, file: &str) -> Result<SceneDef, SceneError> {
-    let syntax = |e: ron::error::SpannedError, field: String| {
-        SceneError::new(SceneErrorKind::Syntax {
-            file: file.to_string(),
-            line: e.position.line,
-            col: e.position.col,
-            field,
-            message: e.code.to_string(),
-        })
-    };
-    let mut de = ron::Deserializer::from_str_with_options(text, ron_options()).map_err(|e| syntax(e, ".".into()))?;
-    let res: Result<SceneDef, serde_path_to_error::Error<ron::Error>> = serde_path_to_error::deserialize(&mut de);
-    match res {
-        Ok(def) => {
-            de.end().map_err(|e| syntax(de.span_error(e), ".".into()))?;
-            Ok(def)
-        }
-        Err(e) => {
-            let field = e.path().to_string();
-            let inner = e.into_inner();
-            Err(syntax(de.span_error(inner), field))
-        }
-    }
-}
-
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|c| c.is_finite())
-}
-
-/// Check a box given as `min`/`max` under `field`.
-fn check_box(min: &[f64; 3], max: &[f64; 3], field: &str, file: &str) -> Result<(), SceneError> {
-    let bad = |f: String, m: String| Err(SceneError::invalid(file, f, m));
-    if !finite(min) {
-        return bad(format!("{field}.min"), format!("{min:?} is not finite"));
-    }
-    if !finite(max) {
-        return bad(format!("{field}.max"), format!("{max:?} is not finite"));
-    }
-    if (0..3).any(|a| min[a] >= max[a]) {
-        return bad(
-            format!("{field}.max"),
-            format!("{max:?} must exceed min {min:?} on every axis"),
-        );
-    }
-    Ok(())
-}
-
-/// What checking a source needs: the file for messages, the folder paths
-/// resolve against, the scene's depth, and whether `Csg` is allowed here.
-struct CheckCtx<'a> {
-    ctx: Ctx<'a>,
-    csg_allowed: bool,
-}
-
-fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneError> {
-    let file = cc.ctx.file;
-    let bad = |f: String, m: String| Err(SceneError::invalid(file, f, m));
-    let readable = |p: &Path, f: String| match data::check_readable(&cc.ctx, p) {
-        Ok(()) => Ok(()),
-        Err(m) => bad(f, m),
-    };
-    let iso = |v: f64, f: String| {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            bad(f, format!("{v} is not finite"))
-        }
-    };
-    let clip = |c: &Option<ClipDef>, f: String| match c {
-        Some(c) => check_box(&c.min, &c.max, &f, file),
-        None => Ok(()),
-    };
-    let sphere = |d: &SphereDef, f: String| {
-        if !finite(&d.centre) {
-            return bad(format!("{f}.centre"), format!("{:?} is not finite", d.centre));
-        }
-        if !(d.radius.is_finite() && d.radius > 0.0) {
-            return bad(format!("{f}.radius"), format!("{} must be finite and > 0", d.radius));
-        }
-        Ok(())
-    };
-    let nested = CheckCtx {
-        ctx: Ctx { ..cc.ctx },
-        csg_allowed: false,
-    };
-    match s {
-        Source::Sphere(d) => sphere(d, format!("{field}.Sphere")),
-        Source::Spheres(v) => {
-            if v.is_empty() {
-                return bad(format!("{field}.Spheres"), "needs at least one sphere".into());
-            }
-            for (i, d) in v.iter().enumerate() {
-                sphere(d, format!("{field}.Spheres[{i}]"))?;
-            }
-            Ok(())
-        }
-        Source::Box(b) => check_box(&b.min, &b.max, &format!("{field}.Box"), file),
-        Source::Union(v) => {
-            if v.is_empty() {
-                return bad(format!("{field}.Union"), "needs at least one member".into());
-            }
-            for (i, m) in v.iter().enumerate() {
-                check_source(m, &format!("{field}.Union[{i}]"), &nested)?;
-            }
-            Ok(())
-        }
-        Source::Molecule(d) => readable(&d.path, format!("{field}.Molecule.path")),
-        Source::Ocean(d) => {
-            let f = format!("{field}.Ocean");
-            iso(d.iso, format!("{f}.iso"))?;
-            if !(d.level_height.is_finite() && d.level_height > 0.0) {
-                return bad(
-                    format!("{f}.level_height"),
-                    format!("{} must be finite and > 0", d.level_height),
-                );
-            }
-            if let Some(r) = d.refine
-                && !(1..=16).contains(&r)
-            {
-                return bad(format!("{f}.refine"), format!("{r} is outside 1..=16"));
-            }
-            if let Some(r) = &d.region
-                && !(r.lon.0.is_finite() && r.lat.0.is_finite() && r.lon.0 < r.lon.1 && r.lat.0 < r.lat.1)
-            {
-                return bad(
-                    format!("{f}.region"),
-                    format!(
-                        "lon {:?}, lat {:?}: each must be an increasing pair of finite degrees",
-                        r.lon, r.lat
-                    ),
-                );
-            }
-            clip(&d.clip, format!("{f}.clip"))?;
-            readable(&d.path, format!("{f}.path"))
-        }
-        Source::Volume(d) => {
-            let f = format!("{field}.Volume");
-            iso(d.iso, format!("{f}.iso"))?;
-            clip(&d.clip, format!("{f}.clip"))?;
-            match &d.file {
-                VolumeFile::Nifti(p) => readable(p, format!("{f}.file.Nifti")),
-                VolumeFile::Raw(r) => {
-                    let rf = format!("{f}.file.Raw");
-                    let n = r.dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
-                    if r.dims.iter().any(|&d| d < 2) || n.is_none_or(|n| n > 1 << 32) {
-                        return bad(
-                            format!("{rf}.dims"),
-                            format!("{:?}: each must be at least 2, at most 2^32 samples in all", r.dims),
-                        );
-                    }
-                    if !r.spacing.iter().all(|s| s.is_finite() && *s > 0.0) {
-                        return bad(
-                            format!("{rf}.spacing"),
-                            format!("{:?} must be finite and > 0", r.spacing),
-                        );
-                    }
-                    readable(&r.path, format!("{rf}.path"))
-                }
-            }
-        }
-        Source::CtPhantom(d) => {
-            let f = format!("{field}.CtPhantom");
-            if !(2..=512).contains(&d.samples) {
-                return bad(format!("{f}.samples"), format!("{} is outside 2..=512", d.samples));
-            }
-            iso(d.iso, format!("{f}.iso"))?;
-            clip(&d.clip, format!("{f}.clip"))
-        }
-        Source::Blobs(d) => {
-            let f = format!("{field}.Blobs");
-            if !(3..=1024).contains(&d.samples) {
-                return bad(format!("{f}.samples"), format!("{} is outside 3..=1024", d.samples));
-            }
-            iso(d.iso, format!("{f}.iso"))
-        }
-        Source::City(d) => {
-            let f = format!("{field}.City");
-            for (name, v) in [("terrain_depth", d.terrain_depth), ("building_depth", d.building_depth)] {
-                if let Some(v) = v
-                    && (v == 0 || v > cc.ctx.depth)
-                {
-                    return bad(
-                        format!("{f}.{name}"),
-                        format!("{v} is outside 1..={} (the scene's depth)", cc.ctx.depth),
-                    );
-                }
-            }
-            readable(&d.terrain, format!("{f}.terrain"))?;
-            readable(&d.heightmap, format!("{f}.heightmap"))?;
-            if let Some(t) = &d.texture {
-                readable(t, format!("{f}.texture"))?;
-            }
-            if let Some(b) = &d.buildings {
-                readable(b, format!("{f}.buildings"))?;
-            }
-            Ok(())
-        }
-        Source::Csg(c) => {
-            if !cc.csg_allowed {
-                return bad(
-                    format!("{field}.Csg"),
-                    "a Csg source may stand only at the top of `source` or inside another Csg \
-                     (write Csg((op: Union, ..)) instead of a Union around it)"
-                        .into(),
-                );
-            }
-            check_source(&c.a, &format!("{field}.Csg.a"), cc)?;
-            check_source(&c.b, &format!("{field}.Csg.b"), cc)
-        }
-    }
-}
-
-/// Whether a source reads data files (or makes the CT phantom): such
-/// sources are loaded only when built.
-fn has_data(s: &Source) -> bool {
-    match s {
-        Source::Sphere(_) | Source::Spheres(_) | Source::Box(_) => false,
-        Source::Union(v) => v.iter().any(has_data),
-        Source::Csg(c) => has_data(&c.a) || has_data(&c.b),
-        _ => true,
-    }
-}
-
-fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), SceneError> {
-    let bad = |f: &str, m: String| Err(SceneError::invalid(file, f, m));
-    if def.depth == 0 || def.depth > MAX_DEPTH {
-        return bad("depth", format!("{} is outside 1..={MAX_DEPTH}", def.depth));
-    }
-    let cc = CheckCtx {
-        ctx: Ctx {
-            file,
-            base,
-            depth: def.depth,
-        },
-        csg_allowed: true,
-    };
-    check_source(&def.source, "source", &cc)?;
-    if let Some(c) = &def.clip {
-        check_box(&c.min, &c.max, "clip", file)?;
-    }
-    if let Some(c) = &def.scene_box {
-        check_box(&c.min, &c.max, "scene_box", file)?;
-    }
-    if !(def.margin.is_finite() && (0.0..=10.0).contains(&def.margin)) {
-        return bad("margin", format!("{} is outside 0..=10", def.margin));
-    }
-    if def.lights.is_empty() || def.lights.len() > MAX_LIGHTS {
-        return bad(
-            "lights",
-            format!("{} lights given; 1 to {MAX_LIGHTS} are supported", def.lights.len()),
-        );
-    }
-    for (i, l) in def.lights.iter().enumerate() {
-        if let Err(e) = Light::new(l.dir, l.intensity) {
-            return bad(&format!("lights[{i}]"), e.to_string());
-        }
-    }
-    if !(def.ambient.is_finite() && (0.0..=1.0).contains(&def.ambient)) {
-        return bad("ambient", format!("{} is outside 0..=1", def.ambient));
-    }
-    if def.lighting == LightingDef::Precomputed && def.channels.normal.is_none() {
-        return bad(
-            "lighting",
-            "Precomputed needs a normal channel to compute from (channels.normal: Some(..))".into(),
-        );
-    }
-    if def.channels.surface.is_some() && def.channels.normal.is_none() {
-        return bad(
-            "channels.surface",
-            "the surface planes use the leaves' normals: it needs a normal channel (channels.normal: Some(..))".into(),
-        );
-    }
-    for (f, v) in [("image.width", def.image.width), ("image.height", def.image.height)] {
-        if v == 0 || v > MAX_IMAGE_SIDE {
-            return bad(f, format!("{v} is outside 1..={MAX_IMAGE_SIDE}"));
-        }
-    }
-    let c = &def.camera;
-    if let Err(e) = Camera::new(c.eye, c.target, c.up, c.fov_y, def.image.width, def.image.height) {
-        return bad("camera", e.to_string());
-    }
-    if !has_data(&def.source) {
-        // Analytic sources are cheap: fit them now, so that building cannot fail.
-        fit(expr_of(&def.source, "source", &cc.ctx)?, def, file)?;
-    }
-    Ok(())
-}
-
-/// Load a source: its solid, or for `Csg` its operands'.
-fn expr_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Expr, SceneError> {
-    match s {
-        Source::Csg(c) => {
-            let op = match c.op {
-                OpDef::Union => Op::Union,
-                OpDef::Intersection => Op::Intersection,
-                OpDef::Difference => Op::Difference,
-                OpDef::Xor => Op::Xor,
-            };
-            let a = expr_of(&c.a, &format!("{field}.Csg.a"), ctx)?;
-            let b = expr_of(&c.b, &format!("{field}.Csg.b"), ctx)?;
-            Ok(Expr::Csg(op, Box::new(a), Box::new(b)))
-        }
-        _ => solid_of(s, field, ctx).map(Expr::Leaf),
-    }
-}
-
-fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Send>, SceneError> {
-    let sphere = |d: &SphereDef| Sphere {
-        centre: d.centre,
-        radius: d.radius,
-        colour: d.colour,
-    };
-    let union = |members: Vec<Box<dyn Solid + Send>>| -> Box<dyn Solid + Send> {
-        Box::new(Union::new(members).expect("checked: a union has members"))
-    };
-    Ok(match s {
-        Source::Sphere(d) => Box::new(sphere(d)),
-        Source::Spheres(v) if v.len() == 1 => Box::new(sphere(&v[0])),
-        Source::Spheres(v) => union(v.iter().map(|d| Box::new(sphere(d)) as Box<dyn Solid + Send>).collect()),
-        Source::Box(b) => Box::new(BoxSolid {
-            aabb: Aabb::new(b.min, b.max),
-            colour: b.colour,
-        }),
-        Source::Union(v) => union(
-            v.iter()
-                .enumerate()
-                .map(|(i, m)| solid_of(m, &format!("{field}.Union[{i}]"), ctx))
-                .collect::<Result<_, _>>()?,
-        ),
-        Source::Molecule(d) => data::molecule(d, &format!("{field}.Molecule"), ctx)?,
-        Source::Ocean(d) => data::ocean(d, &format!("{field}.Ocean"), ctx)?,
-        Source::Volume(d) => data::volume(d, &format!("{field}.Volume"), ctx)?,
-        Source::CtPhantom(d) => data::ct_phantom(d, &format!("{field}.CtPhantom"), ctx)?,
-        Source::Blobs(d) => data::blobs(d, &format!("{field}.Blobs"), ctx)?,
-        Source::City(d) => data::city(d, &format!("{field}.City"), ctx)?,
-        Source::Csg(_) => {
-            return Err(SceneError::invalid(
-                ctx.file,
-                format!("{field}.Csg"),
-                "a Csg source may stand only at the top of `source` or inside another Csg",
-            ));
-        }
-    })
-}
-
-/// A camera for a tree without a scene (a bare `.oct`): looking at the
-/// centre of the scene box from the upper right front, far enough to see the
-/// whole box, `width x height` pixels.
-///
-/// # Errors
-/// As `Camera::new` for the size.
-pub fn camera_for_tree(tree: &Tree, width: u32, height: u32) -> Result<Camera, octree_render::RenderError> {
-    let f = tree.frame();
-    let half = ROOT_EDGE as f64 * 0.5;
-    let centre = f.to_world([half; 3]);
-    let radius = half * 3f64.sqrt() / f.scale();
-    let fov: f64 = 40.0;
-    let dist = radius / (fov.to_radians() * 0.5).sin() * 1.05;
-    let dir: [f64; 3] = [0.55, 0.45, 0.7];
-    let l = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-    let eye = [0, 1, 2].map(|a| centre[a] + dir[a] / l * dist);
-    Camera::new(eye, centre, [0.0, 1.0, 0.0], fov, width, height)
 }
 
 #[cfg(test)]
@@ -953,7 +466,7 @@ mod tests {
             tree.channels().diffuse.as_ref().map(Vec::len),
             Some(tree.n_leaves() as usize)
         );
-        let cam = camera_for_tree(&tree, 32, 24).unwrap();
+        let cam = Camera::overview(&tree, 32, 24).unwrap();
         assert_eq!(cam.width(), 32);
     }
 
