@@ -73,11 +73,11 @@ pub fn load_to_depth(
     max_depth: Option<u8>,
 ) -> Result<Loaded, CliError> {
     let mut bytes_read = None;
-    let (name, tree, camera, shading, build_seconds) = match path {
+    let (name, camera, tree, shading, build_seconds) = match path {
         None => {
             let scene = default_scene()?;
             let (tree, s) = build_scene(&scene, threads, None)?;
-            (scene.file().to_string(), tree, scene.camera(), scene.shading(), s)
+            (scene.file().to_string(), scene.view(&tree), tree, scene.shading(), s)
         }
         Some(p) if is_oct(p) => {
             let tree = match max_depth {
@@ -98,12 +98,12 @@ pub fn load_to_depth(
                 },
                 ..Shading::default()
             };
-            (p.display().to_string(), tree, camera, shading, 0.0)
+            (p.display().to_string(), camera, tree, shading, 0.0)
         }
         Some(p) if is_ron(p) => {
             let scene = Scene::load(p)?;
             let (tree, s) = build_scene(&scene, threads, None)?;
-            (p.display().to_string(), tree, scene.camera(), scene.shading(), s)
+            (p.display().to_string(), scene.view(&tree), tree, scene.shading(), s)
         }
         Some(p) => {
             return Err(CliError(format!(

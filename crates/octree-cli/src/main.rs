@@ -12,9 +12,11 @@
 //! calls the libraries and formats their results).
 #![forbid(unsafe_code)]
 
+mod camera_args;
 mod csg_cmd;
 mod error;
 mod input;
+mod orbit;
 mod outputs;
 mod progress;
 mod render_cmd;
@@ -182,6 +184,14 @@ struct RenderArgs {
     /// plane test is f64. Without the channel this changes nothing.
     #[arg(long)]
     no_surface: bool,
+    /// Turntable: write N frames with the eye turned about the camera's up axis through its target by 360/N
+    /// degrees each (frame 0 is the camera itself; positive turns move the eye to its right), as numbered PNGs
+    /// beside -o (`-o turn.png` writes turn-000.png, turn-001.png, ...). Shows a progress bar, prints the total
+    /// and per-frame times. Not with --depth-out, --id-out, --verify or --stats.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    orbit: Option<u32>,
+    #[command(flatten)]
+    camera: camera_args::CameraArgs,
 }
 
 /// Boolean operations for `octree csg`.

@@ -135,10 +135,19 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
     if let Some(p) = &a.id_out {
         targets.push(("--id-out", p));
     }
-    let inputs: Vec<&std::path::Path> = a.scene.as_deref().into_iter().collect();
-    let outputs = Outputs::plan(&targets, &inputs)?;
+    let inputs: Vec<&std::path::Path> = a
+        .scene
+        .as_deref()
+        .into_iter()
+        .chain(a.camera.camera.as_deref())
+        .collect();
+    let (outputs, turntable) = match crate::orbit::plan(a, &inputs)? {
+        Some((o, paths)) => (o, Some(paths)),
+        None => (Outputs::plan(&targets, &inputs)?, None),
+    };
     let threads = resolve_threads(a.threads);
     let mut loaded = input::load_to_depth(a.scene.as_deref(), a.width, a.height, threads, a.max_depth)?;
+    loaded.camera = crate::camera_args::apply(&a.camera, &loaded.camera)?;
     if a.lod > 0.0 && loaded.tree.aggregates().is_none() {
         // One copy for the pass; aggregates add at most 16 bytes per node.
         loaded.tree = loaded.tree.clone().with_aggregates(octree_core::ColourFilter::Mean);
@@ -168,6 +177,9 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         want_ids: a.id_out.is_some() || a.verify,
         surface: !a.no_surface,
     };
+    if let Some(paths) = &turntable {
+        return crate::orbit::run(a, &loaded, schedule.as_ref(), &opts, outputs, paths);
+    }
     let frame = if a.direct {
         render_direct(&loaded.tree, &loaded.camera, &loaded.shading, &opts)?
     } else {

@@ -19,6 +19,7 @@
 //! bad scene file, or build a channel the scene did not ask for.
 #![forbid(unsafe_code)]
 
+mod camera_file;
 mod clip;
 mod data;
 pub mod error;
@@ -35,11 +36,12 @@ use octree_render::{Camera, Light, Lighting, Lights, MAX_IMAGE_SIDE, MAX_LIGHTS,
 use crate::clip::{ClipSolid, intersect};
 use crate::data::Ctx;
 
+pub use camera_file::{camera_block, load_camera, parse_camera};
 pub use error::{SceneError, SceneErrorKind};
 pub use schema::{
     BlobsDef, BoxDef, ByteOrderDef, CameraDef, ChannelsDef, CityDef, ClipDef, ColourDef, CsgDef, CtPhantomDef,
     ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef, RawDef,
-    RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, VolumeDef, VolumeFile,
+    RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, TreeDef, VolumeDef, VolumeFile,
 };
 
 /// A checked scene: a parsed [`SceneDef`] whose every value is usable, the
@@ -254,6 +256,13 @@ impl Scene {
                 message,
             })
         };
+        if let Source::Tree(d) = &self.def.source {
+            let mut tree = self.load_tree(d, form)?;
+            if self.def.lighting == LightingDef::Precomputed {
+                octree_render::precompute_diffuse(&mut tree, &self.lights()).map_err(|e| build_err(e.to_string()))?;
+            }
+            return Ok(tree);
+        }
         let (expr, frame) = self.expr()?;
         let mut opts = self.build_options(threads, form);
         opts.frame = Some(frame);
@@ -276,18 +285,57 @@ impl Scene {
         Ok(tree)
     }
 
-    /// The scene's camera at its own image size.
-    pub fn camera(&self) -> Camera {
-        let c = &self.def.camera;
-        Camera::new(
-            c.eye,
-            c.target,
-            c.up,
-            c.fov_y,
-            self.def.image.width,
-            self.def.image.height,
+    /// A `Tree` source's tree, read to its `max_depth`, in the form asked.
+    fn load_tree(&self, d: &TreeDef, form: Option<Form>) -> Result<Tree, SceneError> {
+        let field = "source.Tree.path";
+        let path = self.ctx().resolve(&d.path);
+        let bad = |m: String| SceneError::invalid(&self.file, field, m);
+        let tree = match d.max_depth {
+            None => Tree::load(&path).map_err(|e| bad(e.to_string()))?,
+            Some(depth) => {
+                let t = Tree::load_to_depth(&path, depth).map_err(|e| bad(e.to_string()))?.0;
+                if t.depth() > depth { t.truncated(depth) } else { t }
+            }
+        };
+        match (form, tree.form()) {
+            (Some(Form::Volume), Form::Shell) => Err(SceneError::invalid(
+                &self.file,
+                field,
+                format!(
+                    "{} is a shell tree: a volume cannot be made from it (build the source with form: Volume)",
+                    path.display()
+                ),
+            )),
+            (Some(Form::Shell), Form::Volume) => Ok(tree.to_shell()),
+            _ => Ok(tree),
+        }
+    }
+
+    /// The scene's camera at its own image size; `None` when the scene has
+    /// none (then [`Scene::view`] frames the built tree).
+    pub fn camera(&self) -> Option<Camera> {
+        let c = self.def.camera.as_ref()?;
+        Some(
+            Camera::new(
+                c.eye,
+                c.target,
+                c.up,
+                c.fov_y,
+                self.def.image.width,
+                self.def.image.height,
+            )
+            .expect("Scene::check validated the camera"),
         )
-        .expect("Scene::check validated the camera")
+    }
+
+    /// The view of `tree` (this scene's built tree) at the scene's image
+    /// size: the scene's camera, or without one the framing of the tree's
+    /// scene box (`octree_render::framing_camera`).
+    pub fn view(&self, tree: &Tree) -> Camera {
+        self.camera().unwrap_or_else(|| {
+            octree_render::framing_camera(tree.frame(), self.def.image.width, self.def.image.height)
+                .expect("Scene::check validated the image size")
+        })
     }
 
     /// The scene's lights.
@@ -675,6 +723,37 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
             check_source(&c.a, &format!("{field}.Csg.a"), cc)?;
             check_source(&c.b, &format!("{field}.Csg.b"), cc)
         }
+        Source::Tree(_) => bad(
+            format!("{field}.Tree"),
+            "a Tree source may stand only alone at the top of `source` (a built tree is not combined here: \
+             use `octree csg` on volume trees)"
+                .into(),
+        ),
+    }
+}
+
+/// Check a `Tree` source at the top of `source`: its file can be opened,
+/// its depth is in range, and no field asks to change its geometry.
+fn check_tree(d: &TreeDef, def: &SceneDef, ctx: &Ctx<'_>) -> Result<(), SceneError> {
+    let bad = |f: &str, m: String| Err(SceneError::invalid(ctx.file, f, m));
+    if let Some(m) = d.max_depth
+        && m > MAX_DEPTH
+    {
+        return bad("source.Tree.max_depth", format!("{m} is outside 0..={MAX_DEPTH}"));
+    }
+    for (f, set) in [("clip", def.clip.is_some()), ("scene_box", def.scene_box.is_some())] {
+        if set {
+            return bad(
+                f,
+                "a Tree source is rendered as built: it cannot be clipped or refitted (give the clip or \
+                 scene box to the scene that built it)"
+                    .into(),
+            );
+        }
+    }
+    match data::check_readable(ctx, &d.path) {
+        Ok(()) => Ok(()),
+        Err(m) => bad("source.Tree.path", m),
     }
 }
 
@@ -702,7 +781,10 @@ fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), SceneError> {
         },
         csg_allowed: true,
     };
-    check_source(&def.source, "source", &cc)?;
+    match &def.source {
+        Source::Tree(d) => check_tree(d, def, &cc.ctx)?,
+        s => check_source(s, "source", &cc)?,
+    }
     if let Some(c) = &def.clip {
         check_box(&c.min, &c.max, "clip", file)?;
     }
@@ -743,8 +825,9 @@ fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), SceneError> {
             return bad(f, format!("{v} is outside 1..={MAX_IMAGE_SIDE}"));
         }
     }
-    let c = &def.camera;
-    if let Err(e) = Camera::new(c.eye, c.target, c.up, c.fov_y, def.image.width, def.image.height) {
+    if let Some(c) = &def.camera
+        && let Err(e) = Camera::new(c.eye, c.target, c.up, c.fov_y, def.image.width, def.image.height)
+    {
         return bad("camera", e.to_string());
     }
     if !has_data(&def.source) {
@@ -808,6 +891,13 @@ fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Se
                 "a Csg source may stand only at the top of `source` or inside another Csg",
             ));
         }
+        Source::Tree(_) => {
+            return Err(SceneError::invalid(
+                ctx.file,
+                format!("{field}.Tree"),
+                "a Tree source is a built tree, not a solid: Scene::build loads it",
+            ));
+        }
     })
 }
 
@@ -853,7 +943,7 @@ mod tests {
         assert_eq!(s.def().image, ImageDef::default());
         assert_eq!(s.form(), Form::Shell);
         assert_eq!(s.channel_spec().normal, Some(NormalEncoding::Oct16));
-        assert_eq!(s.camera().width(), 800);
+        assert_eq!(s.camera().map(|c| c.width()), Some(800));
         assert_eq!(s.shading().lights.lights().len(), 2);
     }
 
@@ -889,8 +979,8 @@ mod tests {
         assert!(matches!(e.kind(), SceneErrorKind::Syntax { line: 3, .. }), "{e}");
         assert!(e.to_string().contains("taget"), "{e}");
 
-        let e = err_of("Scene(\n  source: Box((min: (0, 0, 0), max: (1, 1, 1))),\n)");
-        assert!(e.to_string().contains("camera"), "{e}");
+        let e = err_of("Scene(\n  source: Box((min: (0, 0, 0), max: (1, 1, 1))),\n  camera: (eye: (0, 0, 4)),\n)");
+        assert!(e.to_string().contains("target"), "{e}");
 
         let e = err_of(
             "Scene(\n  source: Sphere((centre: (0, 0, 0), radius: 1)),\n  camera: (eye: (0, 0, 4), target: (0, 0, 0),\n",
@@ -955,6 +1045,71 @@ mod tests {
         );
         let cam = camera_for_tree(&tree, 32, 24).unwrap();
         assert_eq!(cam.width(), 32);
+    }
+
+    #[test]
+    fn a_scene_without_camera_frames_its_box() {
+        let s = Scene::parse(
+            "Scene(source: Box((min: (10, 0, 0), max: (12, 1, 3))), depth: 3, image: (width: 64, height: 48))",
+            "t.ron",
+        )
+        .unwrap();
+        assert!(s.camera().is_none());
+        let tree = s.build(1, None, &|_| {}).unwrap();
+        let cam = s.view(&tree);
+        assert_eq!((cam.width(), cam.height()), (64, 48));
+        assert_eq!(cam, octree_render::framing_camera(tree.frame(), 64, 48).unwrap());
+        // The scene box's corners project inside the image.
+        let e = ROOT_EDGE as f64;
+        for i in 0..8 {
+            let c = [0, 1, 2].map(|a| if i >> a & 1 == 1 { e } else { 0.0 });
+            let p = cam.project(tree.frame().to_world(c)).unwrap();
+            assert!((0.0..=64.0).contains(&p[0]) && (0.0..=48.0).contains(&p[1]), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn tree_sources_load_the_built_tree() {
+        let dir = std::env::temp_dir().join(format!("octree-scene-tree-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let built = Scene::parse(&MINI.replace("camera:", "depth: 5,\n    camera:"), "t.ron").unwrap();
+        let tree = built.build(1, None, &|_| {}).unwrap();
+        tree.save(&dir.join("b.oct")).unwrap();
+        let file = dir.join("s.ron");
+        let file = file.to_str().unwrap();
+        let s = Scene::parse("Scene(source: Tree((path: \"b.oct\")), depth: 2)", file).unwrap();
+        let back = s.build(1, None, &|_| {}).unwrap();
+        assert_eq!(back.depth(), 5, "the scene's depth does not apply");
+        assert_eq!(back.n_leaves(), tree.n_leaves());
+        let s = Scene::parse("Scene(source: Tree((path: \"b.oct\", max_depth: Some(3))))", file).unwrap();
+        assert_eq!(s.build(1, None, &|_| {}).unwrap().depth(), 3);
+        let field_of = |text: &str| match Scene::parse(text, file).map(|s| s.build(1, None, &|_| {})) {
+            Err(e) | Ok(Err(e)) => match e.kind() {
+                SceneErrorKind::Invalid { field, .. } => field.clone(),
+                k => panic!("{k:?}"),
+            },
+            Ok(Ok(_)) => panic!("{text}: expected an error"),
+        };
+        assert_eq!(
+            field_of("Scene(source: Tree((path: \"missing.oct\")))"),
+            "source.Tree.path"
+        );
+        assert_eq!(field_of("Scene(source: Tree((path: \"s.ron\")))"), "source.Tree.path");
+        assert_eq!(
+            field_of("Scene(source: Tree((path: \"b.oct\")), clip: Some((min: (0, 0, 0), max: (1, 1, 1))))"),
+            "clip"
+        );
+        assert_eq!(
+            field_of("Scene(source: Tree((path: \"b.oct\", max_depth: Some(15))))"),
+            "source.Tree.max_depth"
+        );
+        assert_eq!(
+            field_of("Scene(source: Union([Tree((path: \"b.oct\"))]))"),
+            "source.Union[0].Tree"
+        );
+        std::fs::write(dir.join("s.ron"), "not a tree").unwrap();
+        assert_eq!(field_of("Scene(source: Tree((path: \"s.ron\")))"), "source.Tree.path");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The scene-file schema: plain serde types, read from RON.
 //!
-//! Every field except `source` and `camera` has a default, so small scenes
+//! Every field except `source` has a default (no `camera` frames the scene
+//! box automatically), so small scenes
 //! stay small; unknown fields are errors (a typo must not be ignored). The
 //! schema grows by adding enum variants and defaulted fields, so old files
 //! keep parsing. `docs/SCENES.md` documents it with an example.
@@ -43,8 +44,10 @@ pub struct SceneDef {
     /// Colour of pixels that hit nothing.
     #[serde(default = "default_background")]
     pub background: [u8; 3],
-    /// The view.
-    pub camera: CameraDef,
+    /// The view; `None` frames the scene box's bounding sphere from
+    /// `octree_render::FRAMING_DIR` (`octree_render::framing_camera`).
+    #[serde(default)]
+    pub camera: Option<CameraDef>,
     /// The image size.
     #[serde(default)]
     pub image: ImageDef,
@@ -93,6 +96,23 @@ pub enum Source {
     /// combined node by node (`octree_core::combine`). Only at the top of
     /// `source` or inside another `Csg`.
     Csg(CsgDef),
+    /// A built `.oct` tree, rendered as it was built: the scene's `depth`,
+    /// `form`, `channels` and `margin` do not apply to it (its own do), and
+    /// `clip` and `scene_box` are errors. Only alone at the top of
+    /// `source`.
+    Tree(TreeDef),
+}
+
+/// `(path: "built.oct", max_depth: Some(6))`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Tree", deny_unknown_fields)]
+pub struct TreeDef {
+    /// The `.oct` file; relative to the scene file's folder.
+    pub path: PathBuf,
+    /// Read the tree only to this depth (0..=14; a progressive file's
+    /// prefix, others truncated after loading); `None` for all of it.
+    #[serde(default)]
+    pub max_depth: Option<u8>,
 }
 
 /// `(path: "1a28.pdb.gz", colour: None)`.

@@ -36,7 +36,7 @@ fn render_scene(name: &str, threads: usize) -> RenderedFrame {
     let path = root().join("fixtures/scenes").join(format!("{name}.ron"));
     let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let tree = scene.build(2, None, &|_| {}).unwrap_or_else(|e| panic!("{e}"));
-    let camera = scene.camera().with_size(WIDTH, HEIGHT).unwrap();
+    let camera = scene.view(&tree).with_size(WIDTH, HEIGHT).unwrap();
     let opts = RenderOptions {
         threads,
         want_depth: false,
