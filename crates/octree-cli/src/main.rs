@@ -1,7 +1,7 @@
 //! # octree-cli
 //!
 //! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
-//! `trace`, `export-leaves` and `csg`. `trace` and `export-leaves` print the
+//! `trace`, `export-leaves`, `csg` and `view` (a window). `trace` and `export-leaves` print the
 //! line formats that black-box exactness checks rely on; they must not
 //! change.
 //!
@@ -22,6 +22,7 @@ mod progress;
 mod render_cmd;
 mod trace_cmd;
 mod tree_cmds;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -95,6 +96,24 @@ enum Command {
         to zero. Shows a spinner on a terminal."
     )]
     Csg(CsgArgs),
+    /// Look around a scene (.ron) or a built tree (.oct) in a window.
+    #[command(
+        long_about = "Show the live render of a scene (.ron, built in memory first) or a built .oct tree in \
+        a window, and look around it.\n\n\
+        Mouse: drag with the left button to orbit about the target, with the right button (or shift + left) to \
+        pan, wheel to zoom. Keys: arrows orbit, shift + arrows pan, +/- or PageUp/PageDown zoom; S cycles the \
+        schedule (exact, full, linear, area), L the level of detail (off, 1, 2, 4 pixels); P writes a screenshot \
+        (the exact full-size frame, the PNG `octree render --camera` writes for that camera) and prints its \
+        camera; C prints the camera as a RON block for --camera or a scene's `camera`; R resets the view; H \
+        prints the keys; Esc or Q quits.\n\n\
+        While the view moves, frames are rendered at a fraction of the window's size (1/2 at first, adapted to \
+        stay under 40 ms a frame) and scaled up; when it has been still for 120 ms the full-size frame is \
+        rendered with the chosen schedule. The title shows frames per second, microseconds per ray, the \
+        schedule, the threads and the resolution of the last frame.\n\n\
+        Needs an X11 display (DISPLAY; libX11 is loaded at run time): without one it fails with a message and \
+        status 1."
+    )]
+    View(view::ViewArgs),
 }
 
 /// Pixel schedules that `--schedule` accepts.
@@ -295,6 +314,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Trace(a) => trace_cmd::run(&a),
         Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
         Command::Csg(a) => csg_cmd::run(&a),
+        Command::View(a) => view::run(&a),
     }
 }
 

@@ -483,7 +483,7 @@ pub fn row(scene: &Scene, s: &RowSetup<'_>) -> anyhow::Result<Row> {
         drop(volume);
         shell
     };
-    let cam = scene.camera().with_size(s.width, s.height)?;
+    let cam = scene.view(&tree).with_size(s.width, s.height)?;
     let sh = scene.shading();
     let k = tree.kind_counts();
     let voxel = voxel_world(&tree);
@@ -593,7 +593,7 @@ pub fn sweep_depth(
     if let Some(e) = s.exact {
         check_exact(e, &tree)?;
     }
-    let cam = scene.camera().with_size(s.width, s.height)?;
+    let cam = scene.view(&tree).with_size(s.width, s.height)?;
     let sh = scene.shading();
     let voxel = voxel_world(&tree);
     let bv = tree.kind_counts().boundary_voxel;
@@ -781,7 +781,7 @@ pub fn encoding(
         })
         .collect();
     (s.progress)("render");
-    let cam = scene.camera().with_size(s.width, s.height)?;
+    let cam = scene.view(&tree).with_size(s.width, s.height)?;
     let sh = scene.shading();
     let (f, one) = timed(&renderer("full", s.spacing, 0), &tree, &cam, &sh, 1, s.reps, None)?;
     let ids = f.ids.as_deref().unwrap_or(&[]);

@@ -536,7 +536,15 @@ fn sweep(
         };
         o.exact = Some(exact.origin.clone());
         progress.phase("exact spheres");
-        let cam = scene0.camera().with_size(width, height)?;
+        let cam = scene0
+            .camera()
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: the exact-sphere comparison needs the scene's camera",
+                    path.display()
+                )
+            })?
+            .with_size(width, height)?;
         let hits = measure::exact_hits(&exact, &cam);
         for &d in depths {
             progress.start(&format!("{}-d{d}", o.name));
@@ -624,7 +632,15 @@ fn normals(
             bail!("skipped: the scene has no exact sphere surface (or places it by a transform)");
         };
         o.exact = Some(exact.origin.clone());
-        let cam = scene0.camera().with_size(width, height)?;
+        let cam = scene0
+            .camera()
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: the exact-sphere comparison needs the scene's camera",
+                    path.display()
+                )
+            })?
+            .with_size(width, height)?;
         let hits = match hits {
             Some(h) if h.len() == (width * height) as usize => h,
             _ => {

@@ -176,7 +176,7 @@ fn measure(root: &Path, name: &str, path: &Path, depth: u8, a: &Args) -> anyhow:
         .build(2, Some(Form::Shell), &|_| {})
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let build_seconds = t0.elapsed().as_secs_f64();
-    let cam = scene.camera();
+    let cam = scene.view(&tree);
     let sh = scene.shading();
     let reference = Reference::of(root, path, &scene, &tree)?;
 
