@@ -73,10 +73,14 @@ pub fn load_to_depth(
     max_depth: Option<u8>,
 ) -> Result<Loaded, CliError> {
     let mut bytes_read = None;
+    // Whether the view is the automatic framing (made again at the final size, so that the scene box fits
+    // whatever the aspect ratio).
+    let framed;
     let (name, camera, tree, shading, build_seconds) = match path {
         None => {
             let scene = default_scene()?;
             let (tree, s) = build_scene(&scene, threads, None)?;
+            framed = scene.camera().is_none();
             (scene.file().to_string(), scene.view(&tree), tree, scene.shading(), s)
         }
         Some(p) if is_oct(p) => {
@@ -89,6 +93,7 @@ pub fn load_to_depth(
                 }
             };
             let camera = octree_scene::camera_for_tree(&tree, 800, 600)?;
+            framed = true;
             let ch = tree.channels();
             let shading = Shading {
                 lighting: if ch.normal.is_none() && ch.diffuse.is_some() {
@@ -103,6 +108,7 @@ pub fn load_to_depth(
         Some(p) if is_ron(p) => {
             let scene = Scene::load(p)?;
             let (tree, s) = build_scene(&scene, threads, None)?;
+            framed = scene.camera().is_none();
             (p.display().to_string(), scene.view(&tree), tree, scene.shading(), s)
         }
         Some(p) => {
@@ -117,6 +123,11 @@ pub fn load_to_depth(
     let camera = camera
         .with_size(w, h)
         .map_err(|e| CliError(format!("--width/--height: {e}")))?;
+    let camera = if framed {
+        octree_render::framing_camera(tree.frame(), w, h)?
+    } else {
+        camera
+    };
     Ok(Loaded {
         name,
         tree,

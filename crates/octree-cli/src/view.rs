@@ -282,14 +282,15 @@ pub fn run(a: &ViewArgs) -> Result<(), CliError> {
         last_tick = now;
         let before = v.cam;
         let shift = window.is_key_down(Key::LeftShift) || window.is_key_down(Key::RightShift);
-        // Held keys: orbit, pan, zoom.
+        // Held keys: orbit, pan, zoom. A move that would make an invalid camera (zoomed into the
+        // target, out to infinity) is not made.
         let axis = |neg: Key, pos: Key| f64::from(window.is_key_down(pos)) - f64::from(window.is_key_down(neg));
         let (kx, ky) = (axis(Key::Left, Key::Right), axis(Key::Down, Key::Up));
         if kx != 0.0 || ky != 0.0 {
             v.cam = if shift {
-                pan(&v.cam, -kx * KEY_PAN * dt, -ky * KEY_PAN * dt)?
+                pan(&v.cam, -kx * KEY_PAN * dt, -ky * KEY_PAN * dt).unwrap_or(v.cam)
             } else {
-                orbit(&v.cam, kx * KEY_TURN * dt, ky * KEY_TURN * dt)?
+                orbit(&v.cam, kx * KEY_TURN * dt, ky * KEY_TURN * dt).unwrap_or(v.cam)
             };
         }
         let kz = f64::from(
@@ -298,7 +299,7 @@ pub fn run(a: &ViewArgs) -> Result<(), CliError> {
             window.is_key_down(Key::Equal) || window.is_key_down(Key::NumPadPlus) || window.is_key_down(Key::PageUp),
         );
         if kz != 0.0 {
-            v.cam = zoom(&v.cam, (1.0 / WHEEL_ZOOM).powf(2.0 * kz * dt))?;
+            v.cam = zoom(&v.cam, (1.0 / WHEEL_ZOOM).powf(2.0 * kz * dt)).unwrap_or(v.cam);
         }
         // Mouse: drag to orbit (left) or pan (right, or shift + left); wheel to zoom.
         let mouse = window.get_mouse_pos(MouseMode::Discard);
@@ -312,9 +313,9 @@ pub fn run(a: &ViewArgs) -> Result<(), CliError> {
             let (dx, dy) = (f64::from(x - lx), f64::from(y - ly));
             if dx != 0.0 || dy != 0.0 {
                 v.cam = if right || shift {
-                    pan(&v.cam, -dx / w as f64, dy / h as f64)?
+                    pan(&v.cam, -dx / w as f64, dy / h as f64).unwrap_or(v.cam)
                 } else {
-                    orbit(&v.cam, -dx * DRAG_TURN, dy * DRAG_TURN)?
+                    orbit(&v.cam, -dx * DRAG_TURN, dy * DRAG_TURN).unwrap_or(v.cam)
                 };
             }
         }
@@ -322,7 +323,7 @@ pub fn run(a: &ViewArgs) -> Result<(), CliError> {
         if let Some((_, s)) = window.get_scroll_wheel()
             && s != 0.0
         {
-            v.cam = zoom(&v.cam, WHEEL_ZOOM.powf(f64::from(s.signum())))?;
+            v.cam = zoom(&v.cam, WHEEL_ZOOM.powf(f64::from(s.signum()))).unwrap_or(v.cam);
         }
         // Pressed keys: toggles and actions.
         let mut quit = false;
@@ -352,7 +353,7 @@ pub fn run(a: &ViewArgs) -> Result<(), CliError> {
         let mut force_exact = false;
         if let Some((n, i, _, _)) = &mut bench {
             if *i < *n {
-                v.cam = orbit(&v.cam, 2f64.to_radians(), 0.0)?;
+                v.cam = orbit(&v.cam, 2f64.to_radians(), 0.0).unwrap_or(v.cam);
             } else {
                 force_exact = true;
             }

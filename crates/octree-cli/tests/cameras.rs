@@ -256,3 +256,32 @@ fn orbit_writes_numbered_frames_around_the_target() {
         &["--depth-out"],
     );
 }
+
+#[test]
+fn framed_views_keep_the_box_off_the_image_edges_at_any_aspect() {
+    let d = setup("aspect");
+    std::fs::write(d.join("framed.ron"), "Scene(source: Tree((path: \"box.oct\")))").unwrap();
+    for input in ["box.oct", "framed.ron"] {
+        for (w, h) in [("200", "60"), ("60", "200"), ("80", "80")] {
+            ok(&d, &["render", input, "-o", "a.png", "--width", w, "--height", h]);
+            let img = image_of(&d, "a.png");
+            let bg = *img.get_pixel(0, 0);
+            let (iw, ih) = img.dimensions();
+            let edge = (0..iw)
+                .flat_map(|x| [(x, 0), (x, ih - 1)])
+                .chain((0..ih).flat_map(|y| [(0, y), (iw - 1, y)]));
+            for (x, y) in edge {
+                assert_eq!(
+                    *img.get_pixel(x, y),
+                    bg,
+                    "{input} {w}x{h}: the box reaches the edge at ({x}, {y})"
+                );
+            }
+            let hits = img.pixels().filter(|p| **p != bg).count();
+            assert!(
+                hits * 10 > (iw * ih) as usize / 10,
+                "{input} {w}x{h}: only {hits} pixels show the box"
+            );
+        }
+    }
+}
