@@ -18,8 +18,8 @@ pub struct CameraArgs {
     /// own view; --eye, --target, --up and --fov then change single fields of it.
     #[arg(long, value_name = "FILE.ron", help_heading = "Camera")]
     pub camera: Option<PathBuf>,
-    /// Eye position in world units, three finite numbers: `--eye 6.4,4.6,8.6` (write `--eye=-1,2,3` for a
-    /// leading minus) [default: the scene's camera, or the automatic framing: the scene box's centre seen
+    /// Eye position in world units, three finite numbers: `--eye 6.4,4.6,8.6` or `--eye -1,2,3`
+    /// [default: the scene's camera, or the automatic framing: the scene box's centre seen
     /// from the direction (0.55, 0.45, 0.7), far enough for its bounding sphere to fit].
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, help_heading = "Camera")]
     pub eye: Option<String>,
