@@ -73,11 +73,15 @@ pub fn load_to_depth(
     max_depth: Option<u8>,
 ) -> Result<Loaded, CliError> {
     let mut bytes_read = None;
-    let (name, tree, camera, shading, build_seconds) = match path {
+    // Whether the view is the automatic framing (made again at the final size, so that the scene box fits
+    // whatever the aspect ratio).
+    let framed;
+    let (name, camera, tree, shading, build_seconds) = match path {
         None => {
             let scene = default_scene()?;
             let (tree, s) = build_scene(&scene, threads, None)?;
-            (scene.file().to_string(), tree, scene.camera(), scene.shading(), s)
+            framed = scene.camera().is_none();
+            (scene.file().to_string(), scene.view(&tree), tree, scene.shading(), s)
         }
         Some(p) if is_oct(p) => {
             let tree = match max_depth {
@@ -89,6 +93,7 @@ pub fn load_to_depth(
                 }
             };
             let camera = Camera::overview(&tree, 800, 600)?;
+            framed = true;
             let ch = tree.channels();
             let shading = Shading {
                 lighting: if ch.normal.is_none() && ch.diffuse.is_some() {
@@ -98,12 +103,13 @@ pub fn load_to_depth(
                 },
                 ..Shading::default()
             };
-            (p.display().to_string(), tree, camera, shading, 0.0)
+            (p.display().to_string(), camera, tree, shading, 0.0)
         }
         Some(p) if is_ron(p) => {
             let scene = Scene::load(p)?;
             let (tree, s) = build_scene(&scene, threads, None)?;
-            (p.display().to_string(), tree, scene.camera(), scene.shading(), s)
+            framed = scene.camera().is_none();
+            (p.display().to_string(), scene.view(&tree), tree, scene.shading(), s)
         }
         Some(p) => {
             return Err(CliError(format!(
@@ -117,6 +123,11 @@ pub fn load_to_depth(
     let camera = camera
         .with_size(w, h)
         .map_err(|e| CliError(format!("--width/--height: {e}")))?;
+    let camera = if framed {
+        octree_render::framing_camera(tree.frame(), w, h)?
+    } else {
+        camera
+    };
     Ok(Loaded {
         name,
         tree,

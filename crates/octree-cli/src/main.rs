@@ -1,7 +1,7 @@
 //! # octree-cli
 //!
 //! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
-//! `trace`, `export-leaves` and `csg`. `trace` and `export-leaves` print the
+//! `trace`, `export-leaves`, `csg` and `view` (a window). `trace` and `export-leaves` print the
 //! line formats that black-box exactness checks rely on; they must not
 //! change.
 //!
@@ -12,15 +12,18 @@
 //! calls the libraries and formats their results).
 #![forbid(unsafe_code)]
 
+mod camera_args;
 mod csg_cmd;
 mod error;
 mod gpu_cmd;
 mod input;
+mod orbit;
 mod outputs;
 mod progress;
 mod render_cmd;
 mod trace_cmd;
 mod tree_cmds;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -94,6 +97,24 @@ enum Command {
         to zero. Shows a spinner on a terminal."
     )]
     Csg(CsgArgs),
+    /// Look around a scene (.ron) or a built tree (.oct) in a window.
+    #[command(
+        long_about = "Show the live render of a scene (.ron, built in memory first) or a built .oct tree in \
+        a window, and look around it.\n\n\
+        Mouse: drag with the left button to orbit about the target, with the right button (or shift + left) to \
+        pan, wheel to zoom. Keys: arrows orbit, shift + arrows pan, +/- or PageUp/PageDown zoom; S cycles the \
+        schedule (exact, full, linear, area), L the level of detail (off, 1, 2, 4 pixels); P writes a screenshot \
+        (the exact full-size frame, the PNG `octree render --camera` writes for that camera) and prints its \
+        camera; C prints the camera as a RON block for --camera or a scene's `camera`; R resets the view; H \
+        prints the keys; Esc or Q quits.\n\n\
+        While the view moves, frames are rendered at a fraction of the window's size (1/2 at first, adapted to \
+        stay under 40 ms a frame) and scaled up; when it has been still for 120 ms the full-size frame is \
+        rendered with the chosen schedule. The title shows frames per second, microseconds per ray, the \
+        schedule, the threads and the resolution of the last frame.\n\n\
+        Needs an X11 display (DISPLAY; libX11 is loaded at run time): without one it fails with a message and \
+        status 1."
+    )]
+    View(view::ViewArgs),
 }
 
 /// Pixel schedules that `--schedule` accepts.
@@ -205,6 +226,14 @@ struct RenderArgs {
     /// square or a disc across the leaf's normal (needs a normal channel).
     #[arg(long, value_enum, value_name = "SHAPE")]
     surfel: Option<SurfelArg>,
+    /// Turntable: write N frames with the eye turned about the camera's up axis through its target by 360/N
+    /// degrees each (frame 0 is the camera itself; positive turns move the eye to its right), as numbered PNGs
+    /// beside -o (`-o turn.png` writes turn-000.png, turn-001.png, ...). Shows a progress bar, prints the total
+    /// and per-frame times. Not with --depth-out, --id-out, --verify or --stats.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    orbit: Option<u32>,
+    #[command(flatten)]
+    camera: camera_args::CameraArgs,
 }
 
 /// Surfel shapes of `render --gpu`.
@@ -319,6 +348,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Trace(a) => trace_cmd::run(&a),
         Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
         Command::Csg(a) => csg_cmd::run(&a),
+        Command::View(a) => view::run(&a),
     }
 }
 

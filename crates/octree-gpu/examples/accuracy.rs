@@ -42,7 +42,7 @@ fn main() {
             eprintln!("{e}");
             std::process::exit(1)
         });
-        let mut cam = scene.camera();
+        let mut cam = scene.view(&tree);
         if let Some((w, h)) = size {
             cam = cam.with_size(w, h).expect("size");
         }

@@ -9,7 +9,7 @@
 //!
 //! Not here: rays in the integer frame (see `octree_trace::WorldRay::to_index`).
 
-use octree_core::{ROOT_EDGE, Tree};
+use octree_core::Tree;
 use octree_trace::WorldRay;
 
 use crate::error::RenderError;
@@ -117,24 +117,16 @@ impl Camera {
         })
     }
 
-    /// The overview camera of a tree without a scene (a bare `.oct`): looking
-    /// at the centre of the scene box from the upper right front, far enough
-    /// to see the whole box, a 40-degree field of view, `width x height`
+    /// The overview camera of a tree without a scene (a bare `.oct`): the
+    /// automatic framing of its scene box ([`crate::framing_camera`]: from
+    /// the upper right front, a 40-degree vertical field of view, far enough
+    /// that the box's bounding sphere fits both ways), `width x height`
     /// pixels.
     ///
     /// # Errors
     /// As [`Camera::new`] for the size.
     pub fn overview(tree: &Tree, width: u32, height: u32) -> Result<Camera, RenderError> {
-        let f = tree.frame();
-        let half = ROOT_EDGE as f64 * 0.5;
-        let centre = f.to_world([half; 3]);
-        let radius = half * 3f64.sqrt() / f.scale();
-        let fov: f64 = 40.0;
-        let dist = radius / (fov.to_radians() * 0.5).sin() * 1.05;
-        let dir: [f64; 3] = [0.55, 0.45, 0.7];
-        let l = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-        let eye = [0, 1, 2].map(|a| centre[a] + dir[a] / l * dist);
-        Camera::new(eye, centre, [0.0, 1.0, 0.0], fov, width, height)
+        crate::framing::framing_camera(tree.frame(), width, height)
     }
 
     /// The same view with another image size.
@@ -274,6 +266,7 @@ impl Camera {
 mod tests {
     use super::*;
     use crate::RenderErrorKind;
+    use octree_core::ROOT_EDGE;
 
     fn err(r: Result<Camera, RenderError>) -> String {
         match r {

@@ -33,6 +33,7 @@ pub mod compare;
 pub mod direct;
 pub mod error;
 pub mod exact;
+pub mod framing;
 pub mod lod;
 mod math;
 pub mod named;
@@ -47,6 +48,7 @@ pub use compare::{Comparison, compare, compare_rgb};
 pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
 pub use exact::{EXACT_BLOCK, ExactSchedule};
+pub use framing::{FRAMING_DIR, FRAMING_FOV_Y, FRAMING_UP, bounding_sphere, framing_camera};
 pub use lod::{LodSchedule, NODE_ID, shade_node};
 pub use named::{SCHEDULE_NAMES, SPACINGS, schedule_by_name};
 /// Lights and the precomputed diffuse channel live below the renderer, in

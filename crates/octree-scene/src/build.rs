@@ -197,5 +197,12 @@ fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Se
                 "a Csg source may stand only at the top of `source` or inside another Csg",
             ));
         }
+        Source::Tree(_) => {
+            return Err(SceneError::invalid(
+                ctx.file,
+                format!("{field}.Tree"),
+                "a Tree source is a built tree, not a solid: Scene::build loads it",
+            ));
+        }
     })
 }

@@ -13,7 +13,7 @@ use octree_render::{Camera, MAX_IMAGE_SIDE};
 use crate::build::{expr_of, fit};
 use crate::data::{self, Ctx};
 use crate::error::SceneError;
-use crate::schema::{ClipDef, LightingDef, SceneDef, Source, SphereDef, VolumeFile};
+use crate::schema::{ClipDef, LightingDef, SceneDef, Source, SphereDef, TreeDef, VolumeFile};
 
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|c| c.is_finite())
@@ -199,6 +199,37 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
             check_source(&c.a, &format!("{field}.Csg.a"), cc)?;
             check_source(&c.b, &format!("{field}.Csg.b"), cc)
         }
+        Source::Tree(_) => bad(
+            format!("{field}.Tree"),
+            "a Tree source may stand only alone at the top of `source` (a built tree is not combined here: \
+             use `octree csg` on volume trees)"
+                .into(),
+        ),
+    }
+}
+
+/// Check a `Tree` source at the top of `source`: its file can be opened,
+/// its depth is in range, and no field asks to change its geometry.
+fn check_tree(d: &TreeDef, def: &SceneDef, ctx: &Ctx<'_>) -> Result<(), SceneError> {
+    let bad = |f: &str, m: String| Err(SceneError::invalid(ctx.file, f, m));
+    if let Some(m) = d.max_depth
+        && m > MAX_DEPTH
+    {
+        return bad("source.Tree.max_depth", format!("{m} is outside 0..={MAX_DEPTH}"));
+    }
+    for (f, set) in [("clip", def.clip.is_some()), ("scene_box", def.scene_box.is_some())] {
+        if set {
+            return bad(
+                f,
+                "a Tree source is rendered as built: it cannot be clipped or refitted (give the clip or \
+                 scene box to the scene that built it)"
+                    .into(),
+            );
+        }
+    }
+    match data::check_readable(ctx, &d.path) {
+        Ok(()) => Ok(()),
+        Err(m) => bad("source.Tree.path", m),
     }
 }
 
@@ -226,7 +257,10 @@ pub(crate) fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), Scene
         },
         csg_allowed: true,
     };
-    check_source(&def.source, "source", &cc)?;
+    match &def.source {
+        Source::Tree(d) => check_tree(d, def, &cc.ctx)?,
+        s => check_source(s, "source", &cc)?,
+    }
     if let Some(c) = &def.clip {
         check_box(&c.min, &c.max, "clip", file)?;
     }
@@ -267,8 +301,9 @@ pub(crate) fn check(def: &SceneDef, file: &str, base: &Path) -> Result<(), Scene
             return bad(f, format!("{v} is outside 1..={MAX_IMAGE_SIDE}"));
         }
     }
-    let c = &def.camera;
-    if let Err(e) = Camera::new(c.eye, c.target, c.up, c.fov_y, def.image.width, def.image.height) {
+    if let Some(c) = &def.camera
+        && let Err(e) = Camera::new(c.eye, c.target, c.up, c.fov_y, def.image.width, def.image.height)
+    {
         return bad("camera", e.to_string());
     }
     if !has_data(&def.source) {
