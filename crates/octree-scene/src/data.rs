@@ -16,8 +16,8 @@ use octree_sources::nifti::{ByteOrder, ElementType, RawLayout};
 
 use crate::error::{SceneError, SceneErrorKind};
 use crate::schema::{
-    BlobsDef, ByteOrderDef, CityDef, ClipDef, CtPhantomDef, ElementDef, MoleculeDef, OceanDef, OceanField, SideDef,
-    VolumeDef, VolumeFile,
+    BlobsDef, ByteOrderDef, CityDef, ClipDef, CtPhantomDef, ElementDef, MoleculeDef, OceanDef, OceanField,
+    PointCloudDef, SideDef, Source, VolumeDef, VolumeFile, VoxDef,
 };
 
 /// What loading a data source needs to know about its scene.
@@ -57,6 +57,32 @@ pub(crate) fn check_readable(ctx: &Ctx<'_>, p: &Path) -> Result<(), String> {
         Ok(f) if f.metadata().is_ok_and(|m| m.is_dir()) => Err(format!("{} is a folder, not a file", r.display())),
         Ok(_) => Ok(()),
         Err(e) => Err(format!("cannot read {}: {e}", r.display())),
+    }
+}
+
+/// Whether `p` (resolved) exists, as a file or a folder; the message names it.
+pub(crate) fn check_exists(ctx: &Ctx<'_>, p: &Path) -> Result<(), String> {
+    let r = ctx.resolve(p);
+    std::fs::metadata(&r)
+        .map(|_| ())
+        .map_err(|e| format!("cannot read {}: {e}", r.display()))
+}
+
+/// The voxel edge of a source whose voxels must be the tree's cells (a
+/// `.vox` model, a point cloud at `depth`), given its loaded `bounds`;
+/// `None` for other sources (their frame is fitted).
+pub(crate) fn aligned_voxel(s: &Source, bounds: &Aabb, depth: u8) -> Option<f64> {
+    let longest = |min: &[f64; 3], max: &[f64; 3]| (0..3).map(|a| max[a] - min[a]).fold(0.0, f64::max);
+    match s {
+        Source::Vox(v) => Some(v.voxel_size),
+        Source::PointCloud(p) => {
+            let l = match &p.world_box {
+                Some(b) => longest(&b.min, &b.max),
+                None => longest(&bounds.min, &bounds.max),
+            };
+            Some(l / f64::from(1u32 << depth))
+        }
+        _ => None,
     }
 }
 
@@ -198,6 +224,17 @@ pub(crate) fn volume(d: &VolumeDef, field: &str, ctx: &Ctx<'_>) -> Result<Box<dy
                 .map_err(|e| ctx.data_err(format!("{field}.file.Raw.path"), e))?;
             (v, path.display().to_string())
         }
+        VolumeFile::Dicom(p) => {
+            let path = ctx.resolve(p);
+            let v = octree_sources::dicom::read_dicom(&path, d.series.as_deref()).map_err(|e| {
+                let f = match e.kind() {
+                    DataKind::Options(m) if m.contains("series") => "series".to_string(),
+                    _ => "file.Dicom".to_string(),
+                };
+                ctx.data_err(format!("{field}.{f}"), e)
+            })?;
+            (v, path.display().to_string())
+        }
     };
     let opts = IsoOptions {
         iso: d.iso,
@@ -250,4 +287,38 @@ pub(crate) fn city(d: &CityDef, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn So
     );
     let c = city::City::new(&spec, &hm, texture, &footprints, depths).map_err(err("terrain"))?;
     Ok(Box::new(c))
+}
+
+/// A MagicaVoxel model (or its composed scene graph).
+pub(crate) fn vox(d: &VoxDef, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Send>, SceneError> {
+    use octree_sources::vox::{VoxSelect, read_vox};
+    let select = d.model.map_or(VoxSelect::Scene, VoxSelect::Model);
+    let m = read_vox(ctx.resolve(&d.path), select, d.voxel_size).map_err(|e| {
+        let f = match e.kind() {
+            DataKind::Options(m) if m.contains("does not exist") || m.contains("`model`") => "model",
+            _ => "path",
+        };
+        ctx.data_err(format!("{field}.{f}"), e)
+    })?;
+    Ok(Box::new(m))
+}
+
+/// A LiDAR point cloud as voxels at the scene's depth.
+pub(crate) fn point_cloud(d: &PointCloudDef, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Send>, SceneError> {
+    use octree_sources::las::{CloudOptions, read_las};
+    let opts = CloudOptions {
+        classes: d.classes.as_ref().map(|v| v.iter().flat_map(|c| c.codes()).collect()),
+        world_box: aabb(&d.world_box),
+        depth: ctx.depth,
+        colour: d.colour,
+    };
+    let (cloud, _) = read_las(ctx.resolve(&d.path), &opts).map_err(|e| {
+        let f = match e.kind() {
+            DataKind::Empty(_) if d.world_box.is_some() => "box",
+            DataKind::Empty(_) if d.classes.is_some() => "classes",
+            _ => "path",
+        };
+        ctx.data_err(format!("{field}.{f}"), e)
+    })?;
+    Ok(Box::new(cloud))
 }

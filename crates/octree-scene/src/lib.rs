@@ -38,8 +38,9 @@ use crate::data::Ctx;
 pub use error::{SceneError, SceneErrorKind};
 pub use schema::{
     BlobsDef, BoxDef, ByteOrderDef, CameraDef, ChannelsDef, CityDef, ClipDef, ColourDef, CsgDef, CtPhantomDef,
-    ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef, RawDef,
-    RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, VolumeDef, VolumeFile,
+    ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef,
+    PointClassDef, PointCloudDef, RawDef, RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, VolumeDef,
+    VolumeFile, VoxDef,
 };
 
 /// A checked scene: a parsed [`SceneDef`] whose every value is usable, the
@@ -402,6 +403,11 @@ fn fit(expr: Expr, def: &SceneDef, file: &str) -> Result<(Expr, Frame), SceneErr
         ));
     }
     let Some(c) = &def.clip else {
+        if let (None, Some(h)) = (fixed, data::aligned_voxel(&def.source, &bounds, def.depth)) {
+            // Voxel sources: one voxel one cell, the frame is their own (no margin).
+            let frame = octree_sources::vox::aligned_frame(&bounds, h).ok_or_else(no_fit)?;
+            return Ok((expr, frame));
+        }
         let frame = Frame::fit(&fixed.unwrap_or(bounds), def.margin).ok_or_else(no_fit)?;
         return Ok((expr, frame));
     };
@@ -604,9 +610,19 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
         Source::Volume(d) => {
             let f = format!("{field}.Volume");
             iso(d.iso, format!("{f}.iso"))?;
+            if d.series.is_some() && !matches!(d.file, VolumeFile::Dicom(_)) {
+                return bad(
+                    format!("{f}.series"),
+                    "picks a DICOM series: only for file: Dicom(..)".into(),
+                );
+            }
             clip(&d.clip, format!("{f}.clip"))?;
             match &d.file {
                 VolumeFile::Nifti(p) => readable(p, format!("{f}.file.Nifti")),
+                VolumeFile::Dicom(p) => match data::check_exists(&cc.ctx, p) {
+                    Ok(()) => Ok(()),
+                    Err(m) => bad(format!("{f}.file.Dicom"), m),
+                },
                 VolumeFile::Raw(r) => {
                     let rf = format!("{f}.file.Raw");
                     let n = r.dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
@@ -662,6 +678,29 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
                 readable(b, format!("{f}.buildings"))?;
             }
             Ok(())
+        }
+        Source::Vox(d) => {
+            let f = format!("{field}.Vox");
+            if !(d.voxel_size.is_finite() && d.voxel_size > 0.0) {
+                return bad(
+                    format!("{f}.voxel_size"),
+                    format!("{} must be finite and > 0", d.voxel_size),
+                );
+            }
+            readable(&d.path, format!("{f}.path"))
+        }
+        Source::PointCloud(d) => {
+            let f = format!("{field}.PointCloud");
+            if let Some(b) = &d.world_box {
+                check_box(&b.min, &b.max, &format!("{f}.box"), file)?;
+            }
+            if d.classes.as_ref().is_some_and(Vec::is_empty) {
+                return bad(
+                    format!("{f}.classes"),
+                    "is empty: no point would be kept (None keeps all)".into(),
+                );
+            }
+            readable(&d.path, format!("{f}.path"))
         }
         Source::Csg(c) => {
             if !cc.csg_allowed {
@@ -801,6 +840,8 @@ fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Se
         Source::CtPhantom(d) => data::ct_phantom(d, &format!("{field}.CtPhantom"), ctx)?,
         Source::Blobs(d) => data::blobs(d, &format!("{field}.Blobs"), ctx)?,
         Source::City(d) => data::city(d, &format!("{field}.City"), ctx)?,
+        Source::Vox(d) => data::vox(d, &format!("{field}.Vox"), ctx)?,
+        Source::PointCloud(d) => data::point_cloud(d, &format!("{field}.PointCloud"), ctx)?,
         Source::Csg(_) => {
             return Err(SceneError::invalid(
                 ctx.file,

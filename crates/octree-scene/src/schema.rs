@@ -93,6 +93,75 @@ pub enum Source {
     /// combined node by node (`octree_core::combine`). Only at the top of
     /// `source` or inside another `Csg`.
     Csg(CsgDef),
+    /// A MagicaVoxel `.vox` model: one voxel one leaf, palette colours.
+    Vox(VoxDef),
+    /// A LiDAR point cloud (LAS or LAZ): occupied voxels at the scene's depth.
+    PointCloud(PointCloudDef),
+}
+
+/// ASPRS point classes for `PointCloud.classes`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PointClassDef {
+    /// Codes 0 (never classified) and 1 (unclassified).
+    Unclassified,
+    /// Code 2.
+    Ground,
+    /// Codes 3, 4 and 5 (low, medium, high vegetation).
+    Vegetation,
+    /// Code 6.
+    Building,
+    /// Code 9.
+    Water,
+    /// Any code, 0..=255.
+    Code(u8),
+}
+
+impl PointClassDef {
+    /// The ASPRS codes of the class.
+    pub fn codes(self) -> Vec<u8> {
+        match self {
+            PointClassDef::Unclassified => vec![0, 1],
+            PointClassDef::Ground => vec![2],
+            PointClassDef::Vegetation => vec![3, 4, 5],
+            PointClassDef::Building => vec![6],
+            PointClassDef::Water => vec![9],
+            PointClassDef::Code(c) => vec![c],
+        }
+    }
+}
+
+/// `(path: "survey.laz", classes: Some([Ground, Building]), box: Some((min: .., max: ..)))`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "PointCloud", deny_unknown_fields)]
+pub struct PointCloudDef {
+    /// A LAS or LAZ file; relative to the scene file's folder.
+    pub path: PathBuf,
+    /// Keep only points of these classes; `None` keeps all.
+    #[serde(default)]
+    pub classes: Option<Vec<PointClassDef>>,
+    /// Keep only points inside this world box (the file's coordinates);
+    /// the voxel edge is then the box's longest side over `2^depth`.
+    #[serde(default, rename = "box")]
+    pub world_box: Option<ClipDef>,
+    /// One colour for every voxel; `None` uses the file's RGB, else a ramp
+    /// by height.
+    #[serde(default)]
+    pub colour: Option<[u8; 3]>,
+}
+
+/// `(path: "castle.vox", model: None, voxel_size: 1.0)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Vox", deny_unknown_fields)]
+pub struct VoxDef {
+    /// A MagicaVoxel `.vox` file; relative to the scene file's folder.
+    pub path: PathBuf,
+    /// One model (0-based, in file order) alone and untransformed; `None`
+    /// composes the file's scene graph (or takes its only model).
+    #[serde(default)]
+    pub model: Option<usize>,
+    /// World edge of one voxel, > 0.
+    #[serde(default = "default_voxel_size")]
+    pub voxel_size: f64,
 }
 
 /// `(path: "1a28.pdb.gz", colour: None)`.
@@ -188,6 +257,8 @@ pub enum VolumeFile {
     Nifti(PathBuf),
     /// A raw file of samples with the given layout.
     Raw(RawDef),
+    /// A DICOM series folder, or one enhanced multi-frame file.
+    Dicom(PathBuf),
 }
 
 /// Element types of raw volumes.
@@ -252,6 +323,10 @@ pub struct VolumeDef {
     /// Keep only the part inside this world box; its faces become surface.
     #[serde(default)]
     pub clip: Option<ClipDef>,
+    /// DICOM only: the Series Instance UID to read from a folder holding
+    /// several series.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<String>,
 }
 
 /// `(samples: 160, iso: 300)`: the phantom covers 320 mm centred on the
@@ -514,6 +589,9 @@ fn default_level_height() -> f64 {
 }
 fn default_spacing() -> [f64; 3] {
     [1.0; 3]
+}
+fn default_voxel_size() -> f64 {
+    1.0
 }
 fn default_blobs_samples() -> usize {
     512

@@ -1,5 +1,7 @@
 //! Golden images: the fixture scenes `fixtures/scenes/{default,sphere,box_sphere}.ron`
-//! rendered at 160x120 with full tracing, against `fixtures/golden/`.
+//! and the file-format scenes `{castle,ct_dicom,ct_enhanced,city_lidar}.ron`
+//! (MagicaVoxel, DICOM series and enhanced file, LAZ) rendered at 160x120
+//! with full tracing, against `fixtures/golden/`.
 //!
 //! - hit leaves must equal the reference exactly (`NAME.ids.png`: an RGBA8 PNG
 //!   whose four bytes per pixel are the little-endian `u32` leaf index,
@@ -158,6 +160,26 @@ fn golden_sphere() {
 #[test]
 fn golden_box_sphere() {
     check("box_sphere");
+}
+
+#[test]
+fn golden_castle() {
+    check("castle");
+}
+
+#[test]
+fn golden_ct_dicom() {
+    check("ct_dicom");
+}
+
+#[test]
+fn golden_ct_enhanced() {
+    check("ct_enhanced");
+}
+
+#[test]
+fn golden_city_lidar() {
+    check("city_lidar");
 }
 
 #[test]
