@@ -18,9 +18,10 @@
 //! among its neighbours (the 26 around one voxel; for a cell larger than a
 //! voxel, every voxel within one voxel of it), so a voxel with one exposed
 //! face points straight out of it and one on an edge or corner points
-//! diagonally. When the empty neighbours cancel out (a one-voxel-thick wall
-//! open on both sides), the first exposed face in the order -x, +x, -y, +y,
-//! -z, +z gives the normal.
+//! diagonally. When the empty neighbours cancel out (a one-voxel-thick
+//! floor or wall open on both sides), the first exposed face in the order
+//! +z, -z, +y, -y, +x, -x gives the normal: up first, as MagicaVoxel's z is
+//! up and such plates are mostly seen from above.
 //!
 //! A file with a scene graph (`nTRN`/`nGRP`/`nSHP`) is composed as
 //! MagicaVoxel shows it: each shape's model is placed by the product of the
@@ -588,10 +589,10 @@ impl Solid for VoxModel {
 
 impl VoxModel {
     /// The first face of the box `lo..hi` (voxels) with an empty voxel just
-    /// outside it, in the order -x, +x, -y, +y, -z, +z; +y when none.
+    /// outside it, in the order +z, -z, +y, -y, +x, -x; +z when none.
     fn exposed_face(&self, lo: [i64; 3], hi: [i64; 3]) -> [f32; 3] {
-        for a in 0..3 {
-            for (sign, plane) in [(-1.0f32, lo[a] - 1), (1.0, hi[a])] {
+        for a in [2, 1, 0] {
+            for (sign, plane) in [(1.0f32, hi[a]), (-1.0, lo[a] - 1)] {
                 let (b, c) = ((a + 1) % 3, (a + 2) % 3);
                 let mut open = false;
                 'scan: for u in lo[b]..hi[b] {
@@ -613,7 +614,7 @@ impl VoxModel {
                 }
             }
         }
-        [0.0, 1.0, 0.0]
+        [0.0, 0.0, 1.0]
     }
 }
 
@@ -796,6 +797,15 @@ mod tests {
         });
         assert_eq!(boundary, 98, "{k:?}");
         assert_eq!(interior_voxels, 27);
+    }
+
+    #[test]
+    fn a_one_voxel_plate_faces_up() {
+        let v: Vec<[u8; 4]> = (0..4u8).flat_map(|x| (0..4u8).map(move |y| [x, y, 0, 1])).collect();
+        let m = parse_vox(&write_vox_bytes([4, 4, 1], &v, None).unwrap(), VoxSelect::Scene, 1.0).unwrap();
+        // An inner voxel: open above and below only.
+        let s = m.surface(&Aabb::new([1.0, 1.0, 0.0], [2.0, 2.0, 1.0]));
+        assert_eq!(s.normal, [0.0, 0.0, 1.0]);
     }
 
     #[test]
