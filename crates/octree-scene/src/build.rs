@@ -85,6 +85,11 @@ pub(crate) fn fit(expr: Expr, def: &SceneDef, file: &str) -> Result<(Expr, Frame
         ));
     }
     let Some(c) = &def.clip else {
+        if let (None, Some(h)) = (fixed, data::aligned_voxel(&def.source, &bounds, def.depth)) {
+            // Voxel sources: one voxel one cell, the frame is their own (no margin).
+            let frame = octree_sources::vox::aligned_frame(&bounds, h).ok_or_else(no_fit)?;
+            return Ok((expr, frame));
+        }
         let frame = Frame::fit(&fixed.unwrap_or(bounds), def.margin).ok_or_else(no_fit)?;
         return Ok((expr, frame));
     };
@@ -190,6 +195,8 @@ fn solid_of(s: &Source, field: &str, ctx: &Ctx<'_>) -> Result<Box<dyn Solid + Se
         Source::CtPhantom(d) => data::ct_phantom(d, &format!("{field}.CtPhantom"), ctx)?,
         Source::Blobs(d) => data::blobs(d, &format!("{field}.Blobs"), ctx)?,
         Source::City(d) => data::city(d, &format!("{field}.City"), ctx)?,
+        Source::Vox(d) => data::vox(d, &format!("{field}.Vox"), ctx)?,
+        Source::PointCloud(d) => data::point_cloud(d, &format!("{field}.PointCloud"), ctx)?,
         Source::Csg(_) => {
             return Err(SceneError::invalid(
                 ctx.file,

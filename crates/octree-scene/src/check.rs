@@ -128,9 +128,19 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
         Source::Volume(d) => {
             let f = format!("{field}.Volume");
             iso(d.iso, format!("{f}.iso"))?;
+            if d.series.is_some() && !matches!(d.file, VolumeFile::Dicom(_)) {
+                return bad(
+                    format!("{f}.series"),
+                    "picks a DICOM series: only for file: Dicom(..)".into(),
+                );
+            }
             clip(&d.clip, format!("{f}.clip"))?;
             match &d.file {
                 VolumeFile::Nifti(p) => readable(p, format!("{f}.file.Nifti")),
+                VolumeFile::Dicom(p) => match data::check_exists(&cc.ctx, p) {
+                    Ok(()) => Ok(()),
+                    Err(m) => bad(format!("{f}.file.Dicom"), m),
+                },
                 VolumeFile::Raw(r) => {
                     let rf = format!("{f}.file.Raw");
                     let n = r.dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
@@ -186,6 +196,29 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
                 readable(b, format!("{f}.buildings"))?;
             }
             Ok(())
+        }
+        Source::Vox(d) => {
+            let f = format!("{field}.Vox");
+            if !(d.voxel_size.is_finite() && d.voxel_size > 0.0) {
+                return bad(
+                    format!("{f}.voxel_size"),
+                    format!("{} must be finite and > 0", d.voxel_size),
+                );
+            }
+            readable(&d.path, format!("{f}.path"))
+        }
+        Source::PointCloud(d) => {
+            let f = format!("{field}.PointCloud");
+            if let Some(b) = &d.world_box {
+                check_box(&b.min, &b.max, &format!("{f}.box"), file)?;
+            }
+            if d.classes.as_ref().is_some_and(Vec::is_empty) {
+                return bad(
+                    format!("{f}.classes"),
+                    "is empty: no point would be kept (None keeps all)".into(),
+                );
+            }
+            readable(&d.path, format!("{f}.path"))
         }
         Source::Csg(c) => {
             if !cc.csg_allowed {

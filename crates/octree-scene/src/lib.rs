@@ -51,8 +51,9 @@ pub use camera_file::{camera_block, load_camera, parse_camera};
 pub use error::{SceneError, SceneErrorKind};
 pub use schema::{
     BlobsDef, BoxDef, ByteOrderDef, CameraDef, ChannelsDef, CityDef, ClipDef, ColourDef, CsgDef, CtPhantomDef,
-    ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef, RawDef,
-    RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, TreeDef, VolumeDef, VolumeFile,
+    ElementDef, FormDef, ImageDef, LightDef, LightingDef, MoleculeDef, NormalDef, OceanDef, OceanField, OpDef,
+    PointClassDef, PointCloudDef, RawDef, RegionDef, SceneDef, SideDef, Source, SphereDef, SurfaceDef, TreeDef,
+    VolumeDef, VolumeFile, VoxDef,
 };
 
 /// A checked scene: a parsed [`SceneDef`] whose every value is usable, the
