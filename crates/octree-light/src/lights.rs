@@ -4,6 +4,8 @@
 //! Not here: filling a tree's diffuse channel (`diffuse`), colours and
 //! pixels (`octree-render`).
 
+use glam::{DVec3, Vec3};
+
 use crate::error::LightError;
 
 /// Most lights a scene may have.
@@ -15,7 +17,7 @@ pub const MAX_LIGHTS: usize = 4;
 /// towards the light; `intensity` is finite and `>= 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Light {
-    dir: [f32; 3],
+    dir: Vec3,
     intensity: f32,
 }
 
@@ -30,7 +32,7 @@ impl Light {
         if towards_light.iter().any(|c| !c.is_finite()) {
             return Err(LightError::lights(format!("light dir {towards_light:?} is not finite")));
         }
-        let l = length(towards_light);
+        let l = DVec3::from(towards_light).length();
         if !(l > 0.0 && l.is_finite()) {
             return Err(LightError::lights(format!(
                 "light dir {towards_light:?} has zero length"
@@ -42,14 +44,14 @@ impl Light {
             )));
         }
         Ok(Light {
-            dir: towards_light.map(|c| (c / l) as f32),
+            dir: (DVec3::from(towards_light) / l).as_vec3(),
             intensity: intensity as f32,
         })
     }
 
     /// Unit direction towards the light.
     pub fn dir(&self) -> [f32; 3] {
-        self.dir
+        self.dir.to_array()
     }
 
     /// Intensity.
@@ -103,8 +105,9 @@ impl Lights {
     #[inline]
     pub fn intensity(&self, n: [f32; 3]) -> f32 {
         let mut i = self.ambient;
+        let n = Vec3::from(n);
         for l in &self.lights {
-            let c = n[0] * l.dir[0] + n[1] * l.dir[1] + n[2] * l.dir[2];
+            let c = n.dot(l.dir);
             if c > 0.0 {
                 i += l.intensity * c;
             }
@@ -126,11 +129,11 @@ impl Default for Lights {
         Lights {
             lights: vec![
                 Light {
-                    dir: unit([0.5, 0.8, 0.6]),
+                    dir: unit(Vec3::new(0.5, 0.8, 0.6)),
                     intensity: 0.75,
                 },
                 Light {
-                    dir: unit([-0.7, 0.3, 0.2]),
+                    dir: unit(Vec3::new(-0.7, 0.3, 0.2)),
                     intensity: 0.3,
                 },
             ],
@@ -139,13 +142,10 @@ impl Default for Lights {
     }
 }
 
-fn unit(v: [f32; 3]) -> [f32; 3] {
-    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    v.map(|c| c / l)
-}
-
-fn length(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+/// `v / |v|` (divided, not multiplied by the reciprocal as
+/// `Vec3::normalize` does, so the default lights keep their bits).
+fn unit(v: Vec3) -> Vec3 {
+    v / v.length()
 }
 
 #[cfg(test)]

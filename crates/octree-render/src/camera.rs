@@ -9,11 +9,12 @@
 //!
 //! Not here: rays in the integer frame (see `octree_trace::WorldRay::to_index`).
 
+use glam::DVec3;
 use octree_core::Tree;
 use octree_trace::WorldRay;
 
 use crate::error::RenderError;
-use crate::math::{cross, dot, length, normalise, sub};
+use crate::math::unit;
 
 /// Largest accepted image width or height, in pixels.
 pub const MAX_IMAGE_SIDE: u32 = 32768;
@@ -30,15 +31,15 @@ const MIN_UP_SINE: f64 = 1e-3;
 /// basis `forward`, `right`, `up_ortho` is orthonormal.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
-    eye: [f64; 3],
-    target: [f64; 3],
-    up: [f64; 3],
+    eye: DVec3,
+    target: DVec3,
+    up: DVec3,
     fov_y: f64,
     width: u32,
     height: u32,
-    forward: [f64; 3],
-    right: [f64; 3],
-    up_ortho: [f64; 3],
+    forward: DVec3,
+    right: DVec3,
+    up_ortho: DVec3,
     /// `tan(fov_y / 2)`.
     tan_half: f64,
     /// `width / height`.
@@ -80,32 +81,34 @@ impl Camera {
                 )));
             }
         }
-        let view = sub(target, eye);
-        let view_len = length(view);
+        let (eye_v, target_v, up_v) = (DVec3::from(eye), DVec3::from(target), DVec3::from(up));
+        let view = target_v - eye_v;
+        let view_len = view.length();
         if !(view_len > 0.0 && view_len.is_finite()) {
             return Err(RenderError::camera(format!(
                 "eye and target coincide (or are too far apart): eye {eye:?}, target {target:?}"
             )));
         }
-        let up_len = length(up);
+        let up_len = up_v.length();
         if !(up_len > 0.0 && up_len.is_finite()) {
             return Err(RenderError::camera(format!("up {up:?} has zero length")));
         }
-        let forward = normalise(view);
-        let up_unit = up.map(|c| c / up_len);
-        let side = cross(forward, up_unit);
-        if length(side) < MIN_UP_SINE {
+        let forward = unit(view);
+        let up_unit = up_v / up_len;
+        let side = forward.cross(up_unit);
+        if side.length() < MIN_UP_SINE {
             return Err(RenderError::camera(format!(
-                "up {up:?} is parallel to the view direction {forward:?}"
+                "up {up:?} is parallel to the view direction {:?}",
+                forward.to_array()
             )));
         }
-        let right = normalise(side);
-        let up_ortho = cross(right, forward);
+        let right = unit(side);
+        let up_ortho = right.cross(forward);
         let tan_half = (fov_y_deg.to_radians() * 0.5).tan();
         Ok(Camera {
-            eye,
-            target,
-            up,
+            eye: eye_v,
+            target: target_v,
+            up: up_v,
             fov_y: fov_y_deg,
             width,
             height,
@@ -134,22 +137,22 @@ impl Camera {
     /// # Errors
     /// As [`Camera::new`] for the size.
     pub fn with_size(&self, width: u32, height: u32) -> Result<Camera, RenderError> {
-        Camera::new(self.eye, self.target, self.up, self.fov_y, width, height)
+        Camera::new(self.eye(), self.target(), self.up(), self.fov_y, width, height)
     }
 
     /// The eye, world units.
     pub fn eye(&self) -> [f64; 3] {
-        self.eye
+        self.eye.to_array()
     }
 
     /// The target, world units.
     pub fn target(&self) -> [f64; 3] {
-        self.target
+        self.target.to_array()
     }
 
     /// The up vector as given.
     pub fn up(&self) -> [f64; 3] {
-        self.up
+        self.up.to_array()
     }
 
     /// Vertical field of view, degrees.
@@ -175,19 +178,19 @@ impl Camera {
 
     /// Unit view direction.
     pub fn forward(&self) -> [f64; 3] {
-        self.forward
+        self.forward.to_array()
     }
 
     /// Unit direction of increasing pixel `x` on the image plane (the
     /// camera's right), orthogonal to [`Camera::forward`].
     pub fn right(&self) -> [f64; 3] {
-        self.right
+        self.right.to_array()
     }
 
     /// Unit direction of decreasing pixel `y` on the image plane (the
     /// camera's up made orthogonal to the view), orthogonal to both.
     pub fn up_ortho(&self) -> [f64; 3] {
-        self.up_ortho
+        self.up_ortho.to_array()
     }
 
     /// `tan(fov_y / 2)`: the image plane at unit distance spans
@@ -221,8 +224,7 @@ impl Camera {
     /// The unit direction at screen coordinates `(sx, sy)`.
     #[inline]
     fn direction_at(&self, sx: f64, sy: f64) -> [f64; 3] {
-        let d = [0, 1, 2].map(|a| self.forward[a] + sx * self.right[a] + sy * self.up_ortho[a]);
-        normalise(d)
+        unit(self.forward + self.right * sx + self.up_ortho * sy).to_array()
     }
 
     /// The primary ray at screen coordinates `(sx, sy)` ([`Camera::screen_x`]
@@ -231,7 +233,7 @@ impl Camera {
     #[inline]
     pub fn ray_at(&self, sx: f64, sy: f64) -> WorldRay {
         let d = self.direction_at(sx, sy);
-        WorldRay::new(self.eye, d).expect("camera invariants give a finite eye and a unit direction")
+        WorldRay::new(self.eye.to_array(), d).expect("camera invariants give a finite eye and a unit direction")
     }
 
     /// The primary ray through the centre of pixel `(px, py)`, row 0 at the
@@ -240,20 +242,20 @@ impl Camera {
         let d = self.direction(px as f64 + 0.5, py as f64 + 0.5);
         // `d` is `forward` plus terms orthogonal to it, normalised: it has
         // unit length and finite components, and the eye is finite.
-        WorldRay::new(self.eye, d).expect("camera invariants give a finite eye and a unit direction")
+        WorldRay::new(self.eye.to_array(), d).expect("camera invariants give a finite eye and a unit direction")
     }
 
     /// Project a world point: `(x, y)` in continuous pixel coordinates and
     /// the depth along the view direction; `None` for points at or behind
     /// the eye plane.
     pub fn project(&self, p: [f64; 3]) -> Option<[f64; 3]> {
-        let v = sub(p, self.eye);
-        let z = dot(v, self.forward);
+        let v = DVec3::from(p) - self.eye;
+        let z = v.dot(self.forward);
         if z.is_nan() || z <= 0.0 {
             return None;
         }
-        let sx = dot(v, self.right) / z / (self.tan_half * self.aspect);
-        let sy = dot(v, self.up_ortho) / z / self.tan_half;
+        let sx = v.dot(self.right) / z / (self.tan_half * self.aspect);
+        let sy = v.dot(self.up_ortho) / z / self.tan_half;
         Some([
             (sx + 1.0) * 0.5 * self.width as f64,
             (1.0 - sy) * 0.5 * self.height as f64,
@@ -311,7 +313,7 @@ mod tests {
         assert!(c.ray(0, 1).dir()[0] < 0.0);
         for (px, py) in [(0, 0), (2, 1), (1, 2)] {
             let d = c.ray(px, py).dir();
-            assert!((length(d) - 1.0).abs() < 1e-12);
+            assert!((DVec3::from(d).length() - 1.0).abs() < 1e-12);
         }
     }
 

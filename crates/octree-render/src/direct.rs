@@ -18,13 +18,14 @@
 //!
 //! Single-threaded, as in the paper. Not here: ray casting (see `render`).
 
+use glam::DVec3;
 use std::time::Instant;
 
 use octree_core::{CellBox, Child, NodeKind, Root, Tree, child_index};
 
 use crate::camera::Camera;
 use crate::error::RenderError;
-use crate::math::{slab_entry, sub};
+use crate::math::slab_entry;
 use crate::render::{FrameStats, RenderOptions, RenderedFrame};
 use crate::schedule::{FrameContext, MISS, Provenance};
 use crate::shade::Shading;
@@ -183,9 +184,14 @@ impl Canvas<'_> {
         }
         self.drawn += 1;
         let centre = [0, 1, 2].map(|a| o[a] + edge * 0.5);
-        let colour = self
-            .shading
-            .shade_leaf(self.tree, leaf, kind, &cell, self.eye_int, sub(centre, self.eye_int));
+        let colour = self.shading.shade_leaf(
+            self.tree,
+            leaf,
+            kind,
+            &cell,
+            self.eye_int,
+            (DVec3::from(centre) - DVec3::from(self.eye_int)).to_array(),
+        );
         let world_box = frame.cell_to_world(&cell);
         let width = self.camera.width() as usize;
         for py in row0 as u32..=row1 as u32 {

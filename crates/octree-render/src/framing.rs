@@ -12,7 +12,9 @@ use octree_core::{Frame, ROOT_EDGE};
 
 use crate::camera::Camera;
 use crate::error::RenderError;
-use crate::math::{cross, dot, length, normalise, sub};
+use glam::DVec3;
+
+use crate::math::unit;
 
 /// The direction from the target towards the eye of an automatically framed
 /// camera: from the upper right front (+x right, +y up, +z towards the
@@ -58,17 +60,17 @@ pub fn framing_sphere(centre: [f64; 3], radius: f64, width: u32, height: u32) ->
     let aspect = width.max(1) as f64 / height.max(1) as f64;
     let half_h = (half_v.tan() * aspect).atan();
     let dist = radius / half_v.min(half_h).sin() * FRAMING_SLACK;
-    let dir = normalise(FRAMING_DIR);
-    let eye = [0, 1, 2].map(|a| centre[a] + dir[a] * dist);
+    let dir = unit(DVec3::from(FRAMING_DIR));
+    let eye = (DVec3::from(centre) + dir * dist).to_array();
     Camera::new(eye, centre, FRAMING_UP, FRAMING_FOV_Y, width, height)
 }
 
 /// Rotate `v` about the unit axis `k` by `angle` radians (Rodrigues).
-fn rotate(v: [f64; 3], k: [f64; 3], angle: f64) -> [f64; 3] {
+fn rotate(v: DVec3, k: DVec3, angle: f64) -> DVec3 {
     let (s, c) = angle.sin_cos();
-    let kxv = cross(k, v);
-    let kv = dot(k, v);
-    [0, 1, 2].map(|a| v[a] * c + kxv[a] * s + k[a] * kv * (1.0 - c))
+    let kxv = k.cross(v);
+    let kv = k.dot(v);
+    v * c + kxv * s + k * kv * (1.0 - c)
 }
 
 /// The camera's eye turned about the target: `yaw` radians about the
@@ -81,24 +83,30 @@ fn rotate(v: [f64; 3], k: [f64; 3], angle: f64) -> [f64; 3] {
 /// # Errors
 /// As [`Camera::new`] (a non-finite angle gives a non-finite eye).
 pub fn orbit(cam: &Camera, yaw: f64, pitch: f64) -> Result<Camera, RenderError> {
-    let t = cam.target();
-    let up = normalise(cam.up());
-    let mut v = sub(cam.eye(), t);
+    let t = DVec3::from(cam.target());
+    let up = unit(DVec3::from(cam.up()));
+    let mut v = DVec3::from(cam.eye()) - t;
     if yaw != 0.0 {
         v = rotate(v, up, yaw);
     }
     if pitch != 0.0 {
-        let dist = length(v);
+        let dist = v.length();
         // Angle between the eye direction and up, kept inside [1, 179] degrees.
-        let now = (dot(v, up) / dist).clamp(-1.0, 1.0).acos();
+        let now = (v.dot(up) / dist).clamp(-1.0, 1.0).acos();
         let lim = 1f64.to_radians();
         let want = (now - pitch).clamp(lim, std::f64::consts::PI - lim);
-        let right = normalise(cross(v, up));
+        let right = unit(v.cross(up));
         // Rotating about `right` by a positive angle moves `v` towards `up`.
         v = rotate(v, right, now - want);
     }
-    let eye = [0, 1, 2].map(|a| t[a] + v[a]);
-    Camera::new(eye, t, cam.up(), cam.fov_y(), cam.width(), cam.height())
+    Camera::new(
+        (t + v).to_array(),
+        t.to_array(),
+        cam.up(),
+        cam.fov_y(),
+        cam.width(),
+        cam.height(),
+    )
 }
 
 /// The camera moved parallel to the image plane by `dx` image widths to the
@@ -109,17 +117,17 @@ pub fn orbit(cam: &Camera, yaw: f64, pitch: f64) -> Result<Camera, RenderError> 
 /// # Errors
 /// As [`Camera::new`].
 pub fn pan(cam: &Camera, dx: f64, dy: f64) -> Result<Camera, RenderError> {
-    let (e, t) = (cam.eye(), cam.target());
-    let dist = length(sub(t, e));
-    let f = cam.forward();
-    let right = normalise(cross(f, normalise(cam.up())));
-    let up = cross(right, f);
+    let (e, t) = (DVec3::from(cam.eye()), DVec3::from(cam.target()));
+    let dist = (t - e).length();
+    let f = DVec3::from(cam.forward());
+    let right = unit(f.cross(unit(DVec3::from(cam.up()))));
+    let up = right.cross(f);
     let h = 2.0 * dist * (cam.fov_y().to_radians() * 0.5).tan();
     let w = h * cam.width() as f64 / cam.height() as f64;
-    let m = [0, 1, 2].map(|a| right[a] * dx * w + up[a] * dy * h);
+    let m = right * dx * w + up * dy * h;
     Camera::new(
-        [0, 1, 2].map(|a| e[a] + m[a]),
-        [0, 1, 2].map(|a| t[a] + m[a]),
+        (e + m).to_array(),
+        (t + m).to_array(),
         cam.up(),
         cam.fov_y(),
         cam.width(),
@@ -139,10 +147,16 @@ pub fn zoom(cam: &Camera, factor: f64) -> Result<Camera, RenderError> {
             "zoom factor {factor} must be finite and > 0"
         )));
     }
-    let t = cam.target();
-    let v = sub(cam.eye(), t);
-    let eye = [0, 1, 2].map(|a| t[a] + v[a] * factor);
-    Camera::new(eye, t, cam.up(), cam.fov_y(), cam.width(), cam.height())
+    let t = DVec3::from(cam.target());
+    let v = DVec3::from(cam.eye()) - t;
+    Camera::new(
+        (t + v * factor).to_array(),
+        t.to_array(),
+        cam.up(),
+        cam.fov_y(),
+        cam.width(),
+        cam.height(),
+    )
 }
 
 #[cfg(test)]
@@ -189,11 +203,11 @@ mod tests {
     #[test]
     fn orbit_keeps_distance_and_target_and_full_turn_returns() {
         let cam = Camera::new([6.4, 4.6, 8.6], [0.2, 0.2, 0.0], [0.0, 1.0, 0.0], 40.0, 80, 60).unwrap();
-        let d0 = length(sub(cam.eye(), cam.target()));
+        let d0 = (DVec3::from(cam.eye()) - DVec3::from(cam.target())).length();
         let mut c = cam;
         for _ in 0..8 {
             c = orbit(&c, std::f64::consts::TAU / 8.0, 0.0).unwrap();
-            assert!((length(sub(c.eye(), c.target())) - d0).abs() < 1e-9);
+            assert!(((DVec3::from(c.eye()) - DVec3::from(c.target())).length() - d0).abs() < 1e-9);
             assert_eq!(c.target(), cam.target());
             // Yaw about up keeps the height.
             assert!((c.eye()[1] - cam.eye()[1]).abs() < 1e-9);

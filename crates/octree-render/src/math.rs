@@ -1,35 +1,14 @@
-//! Small vector helpers on `[f64; 3]` (the crate does not need a vector
-//! library for a handful of dot and cross products).
+//! Vector helpers beside glam's `DVec3`: the normalisation the cameras use
+//! and the slab test of the scene box.
 
-#[inline]
-pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
+use glam::DVec3;
 
+/// `a / |a|` (each component divided by the length, not multiplied by its
+/// reciprocal as `DVec3::normalize` does: the cameras' rays stay the bits
+/// they were before glam); the caller guarantees `|a| > 0`.
 #[inline]
-pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-#[inline]
-pub(crate) fn length(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
-/// `a / |a|`; the caller guarantees `|a| > 0`.
-#[inline]
-pub(crate) fn normalise(a: [f64; 3]) -> [f64; 3] {
-    let l = length(a);
-    a.map(|c| c / l)
+pub(crate) fn unit(a: DVec3) -> DVec3 {
+    a / a.length()
 }
 
 /// Entry parameter of the ray `o + t d`, `t >= 0`, into the closed box
