@@ -12,9 +12,11 @@
 //! calls the libraries and formats their results).
 #![forbid(unsafe_code)]
 
+mod cleanup;
 mod csg_cmd;
 mod error;
 mod input;
+mod memory;
 mod outputs;
 mod progress;
 mod render_cmd;
@@ -133,9 +135,11 @@ struct RenderArgs {
     /// Image height in pixels [default: the scene's, 600 for an .oct].
     #[arg(long)]
     height: Option<u32>,
-    /// Worker threads for building and rendering; 0 = one per core. The image does not depend on it.
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads for building and rendering; 0 = one per core, at most 1024. The image does not depend on it.
+    #[arg(long, default_value_t = 0, value_parser = parse_threads)]
     threads: usize,
+    #[command(flatten)]
+    budget: memory::BudgetArgs,
     /// How pixels get their hits: full tracing or a trajectory-coherence schedule [default: full]. Not with
     /// --direct or --lod (which replace it).
     #[arg(long, value_enum)]
@@ -229,9 +233,11 @@ struct BuildArgs {
     /// Form to build [default: the scene's `form`].
     #[arg(long, value_enum)]
     form: Option<FormArg>,
-    /// Worker threads; 0 = one per core. The tree does not depend on it.
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads; 0 = one per core, at most 1024. The tree does not depend on it.
+    #[arg(long, default_value_t = 0, value_parser = parse_threads)]
     threads: usize,
+    #[command(flatten)]
+    budget: memory::BudgetArgs,
     /// Write a progressive file: the tree truncated to every depth from 0 up, coarsest first, each level
     /// a complete tree with node aggregates, so that `octree render --max-depth D` reads only the file's
     /// prefix up to level D (costs disk: 1.5x the plain file for the molecule; docs/FORMAT.md section 9).
@@ -269,6 +275,22 @@ struct ExportArgs {
     tree: PathBuf,
 }
 
+/// The most worker threads `--threads` accepts (more only costs the time to
+/// start them: 100,000 took 11.8 s to fail).
+const MAX_THREADS: usize = 1024;
+
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .parse()
+        .map_err(|e| format!("{e} (expected a whole number, 0 = one per core)"))?;
+    if n > MAX_THREADS {
+        return Err(format!(
+            "{n} is more than the {MAX_THREADS} threads allowed (0 = one per core)"
+        ));
+    }
+    Ok(n)
+}
+
 fn resolve_threads(threads: usize) -> usize {
     if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -279,8 +301,14 @@ fn resolve_threads(threads: usize) -> usize {
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Render(a) => render_cmd::run(&a),
-        Command::Build(a) => tree_cmds::build(&a),
+        Command::Render(a) => {
+            a.budget.apply()?;
+            render_cmd::run(&a)
+        }
+        Command::Build(a) => {
+            a.budget.apply()?;
+            tree_cmds::build(&a)
+        }
         Command::Info(a) => tree_cmds::info(&a),
         Command::Trace(a) => trace_cmd::run(&a),
         Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
@@ -290,6 +318,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cleanup::install();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

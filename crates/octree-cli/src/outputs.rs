@@ -10,9 +10,9 @@
 //! - every output is written to a temporary file beside its target
 //!   (`.NAME.PID.N.tmp`), and only when all of them are written are they
 //!   renamed over their targets, so a failure leaves every old file as it
-//!   was; the temporaries of a failed command are removed. (A process
-//!   killed by a signal still leaves its `.NAME.PID.N.tmp` files: there is
-//!   no signal handler.)
+//!   was; the temporaries of a failed command are removed, and so are
+//!   those of a command stopped by SIGINT, SIGTERM or SIGHUP (the
+//!   `cleanup` module's handler; SIGKILL cannot be caught).
 //!
 //! The renames are one after the other, not one atomic step: a failure
 //! between them (the disk vanishing) can leave the first outputs new and the
@@ -154,6 +154,7 @@ impl Outputs {
                 (flag, p.to_path_buf(), tmp)
             })
             .collect::<Vec<_>>();
+        crate::cleanup::register(files.iter().map(|f| f.2.clone()));
         Ok(Outputs {
             files,
             committed: false,
@@ -171,6 +172,9 @@ impl Outputs {
     /// The first rename that fails, naming the target; the temporaries not
     /// yet renamed are removed.
     pub fn commit(mut self) -> Result<(), CliError> {
+        // A signal waits for the renames: it finds either all temporaries
+        // or none of the renamed ones.
+        let _hold = crate::cleanup::hold();
         for (flag, target, tmp) in &self.files {
             std::fs::rename(tmp, target).map_err(|e| {
                 CliError(format!(
@@ -186,6 +190,7 @@ impl Outputs {
 
 impl Drop for Outputs {
     fn drop(&mut self) {
+        crate::cleanup::unregister(self.files.iter().map(|f| f.2.as_path()));
         for (_, _, tmp) in &self.files {
             if !self.committed {
                 // Best effort: the temporary may not have been written.

@@ -454,3 +454,155 @@ fn accepted_absurd_pdb_coordinates_are_an_error() {
     );
     std::fs::remove_dir_all(&d).ok();
 }
+
+// --- aborts: the memory budget ----------------------------------------------
+
+fn sphere_scene(depth: u8) -> String {
+    format!(
+        "Scene(\n    source: Sphere((centre: (0, 0, 0), radius: 1)),\n    depth: {depth},\n    camera: (eye: (0, 0, 4), target: (0, 0, 0)),\n)\n"
+    )
+}
+
+/// MemAvailable of /proc/meminfo, bytes.
+fn mem_available() -> Option<u64> {
+    let m = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = m
+        .lines()
+        .find_map(|l| l.strip_prefix("MemAvailable:"))?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()?;
+    Some(kib * 1024)
+}
+
+#[test]
+fn abort_unit_sphere_at_depth_14_is_refused_at_the_start() {
+    // The docs allow it; it used to abort after 23 s ("memory allocation
+    // failed"). About 80 GiB by the estimate.
+    let d = temp_dir("depth14");
+    std::fs::write(d.join("s.ron"), sphere_scene(14)).unwrap();
+    fails(
+        &d,
+        &["build", "s.ron", "-o", "s.oct", "--memory-limit", "16G"],
+        &[
+            "s.ron",
+            "depth 14",
+            "estimated",
+            "memory limit of 16.0 GiB",
+            "--memory-limit 16G",
+        ],
+    );
+    // The default limit is the memory available (unless this machine has
+    // more than the estimate), and `render` of the scene answers the same.
+    if mem_available().is_some_and(|m| m < 64 << 30) {
+        fails(
+            &d,
+            &["build", "s.ron", "-o", "s.oct"],
+            &["s.ron", "depth 14", "MemAvailable"],
+        );
+        fails(
+            &d,
+            &["render", "s.ron", "-o", "s.png"],
+            &["s.ron", "depth 14", "MemAvailable"],
+        );
+    }
+    assert!(!d.join("s.oct").exists() && !d.join("s.png").exists());
+    assert!(temporaries(&d).is_empty());
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn abort_a_build_over_the_limit_stops_and_writes_nothing() {
+    // Depth 7 is below the probe: the running count stops it.
+    let d = temp_dir("overlimit");
+    std::fs::write(d.join("s.ron"), sphere_scene(7)).unwrap();
+    std::fs::write(d.join("s.oct"), b"old").unwrap();
+    fails(
+        &d,
+        &["build", "s.ron", "-o", "s.oct", "--memory-limit", "1M"],
+        &["s.ron", "depth 7", "passed the memory limit of 1.0 MiB"],
+    );
+    assert_eq!(std::fs::read(d.join("s.oct")).unwrap(), b"old");
+    assert!(temporaries(&d).is_empty());
+    // The same build within a limit, and with none, succeeds alike.
+    ok(&d, &["build", "s.ron", "-o", "a.oct", "--memory-limit", "1G"]);
+    ok(&d, &["build", "s.ron", "-o", "b.oct", "--memory-limit", "none"]);
+    assert_eq!(
+        std::fs::read(d.join("a.oct")).unwrap(),
+        std::fs::read(d.join("b.oct")).unwrap()
+    );
+    for bad in ["lots", "0", "8X"] {
+        fails(
+            &d,
+            &["build", "s.ron", "-o", "c.oct", "--memory-limit", bad],
+            &["--memory-limit", bad],
+        );
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+// --- slow -------------------------------------------------------------------
+
+#[test]
+fn slow_absurd_thread_counts_are_refused_at_once() {
+    let d = temp_dir("threads");
+    std::fs::write(d.join("b.ron"), BOX_SCENE).unwrap();
+    for cmd in [
+        &["build", "b.ron", "-o", "b.oct"][..],
+        &["render", "b.ron", "-o", "b.png"][..],
+    ] {
+        let args = [cmd, &["--threads", "100000"]].concat();
+        let o = octree(&d, &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        // A usage error (clap's status 2), naming the flag and the cap.
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--threads") && err.contains("1024"), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    ok(&d, &["build", "b.ron", "-o", "b.oct", "--threads", "1024"]);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+// --- outputs: signals -------------------------------------------------------
+
+#[cfg(unix)]
+#[test]
+fn outputs_sigint_and_sigterm_remove_the_temporaries() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::time::{Duration, Instant};
+    // A build long enough to be stopped in (seconds); the command has
+    // planned its output, `.s.oct.PID.0.tmp`, before it starts building.
+    // The real write lasts milliseconds, so the test stands in for the
+    // writer: it creates that temporary itself, then sends the signal, as
+    // if the process were killed while writing.
+    let d = temp_dir("signals");
+    std::fs::write(d.join("s.ron"), sphere_scene(10)).unwrap();
+    std::fs::write(d.join("s.oct"), b"old").unwrap();
+    for (sig, num) in [("INT", 2), ("TERM", 15)] {
+        let mut child = Command::new(BIN)
+            .args(["build", "s.ron", "-o", "s.oct", "--threads", "1"])
+            .current_dir(&d)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let tmp = d.join(format!(".s.oct.{}.0.tmp", child.id()));
+        std::fs::write(&tmp, b"partial").unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        assert!(child.try_wait().unwrap().is_none(), "the build ended before the signal");
+        let k = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let start = Instant::now();
+        let status = child.wait().unwrap();
+        assert!(start.elapsed() < Duration::from_secs(10));
+        // Ended by the signal itself, as a shell expects.
+        assert_eq!(status.signal(), Some(num), "SIG{sig}: {status:?}");
+        assert!(!tmp.exists(), "SIG{sig} left {}", tmp.display());
+        assert!(temporaries(&d).is_empty(), "{:?}", temporaries(&d));
+        assert_eq!(std::fs::read(d.join("s.oct")).unwrap(), b"old");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -113,9 +113,14 @@ const PROGRESS_DEPTH: u8 = 3;
 /// one call at a time) as work completes; `done` never decreases from one
 /// call to the next and the last call has `done == total`.
 ///
+/// With a memory limit set ([`crate::budget::set_limit`]) the build is
+/// first estimated and refused when the estimate exceeds the limit, and it
+/// stops when the nodes and leaves it has made pass the limit.
+///
 /// # Errors
-/// `ErrorKind::Options` for a depth above [`MAX_DEPTH`], zero threads or a
-/// solid whose bounds cannot be fitted.
+/// `ErrorKind::Options` for a depth above [`MAX_DEPTH`], zero threads, a
+/// solid whose bounds cannot be fitted, or a build over the memory limit
+/// (the message names the depth, the estimate or count, and the limit).
 pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress) + Sync)) -> Result<Tree, Error> {
     if opts.depth > MAX_DEPTH {
         return Err(Error::new(ErrorKind::Options(format!(
@@ -140,7 +145,16 @@ pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress
             )))
         })?,
     };
+    let meter = match crate::budget::limit() {
+        Some(limit) => {
+            crate::budget::check_estimate(solid, &frame, opts.depth, opts.form, &opts.channels, &limit)
+                .map_err(|m| Error::new(ErrorKind::Options(m)))?;
+            Some(crate::budget::Meter::new(limit, &opts.channels))
+        }
+        None => None,
+    };
     let b = Builder {
+        meter,
         solid,
         frame,
         depth: opts.depth,
@@ -168,6 +182,9 @@ pub fn build(solid: &dyn Solid, opts: &BuildOptions, progress: &(dyn Fn(Progress
                 .collect();
             let mut arr = [Res::Empty; 8];
             arr.copy_from_slice(&results);
+            if let Some(m) = b.meter.as_ref().filter(|m| m.is_over()) {
+                return Err(Error::new(ErrorKind::Options(m.error(opts.depth))));
+            }
             let r = b.finish_node(root, arr, &mut levels, 0);
             return b.finish_tree(r, levels);
         }
@@ -205,6 +222,8 @@ struct LeafRec {
 struct Levels {
     masks: Vec<Vec<Masks>>,
     leaves: Vec<Vec<LeafRec>>,
+    /// Bytes made since the last report to the memory meter.
+    pending: u64,
 }
 
 impl Levels {
@@ -225,6 +244,8 @@ impl Levels {
 }
 
 struct Builder<'a> {
+    /// The memory budget's running count, when a limit is set.
+    meter: Option<crate::budget::Meter>,
     solid: &'a dyn Solid,
     frame: Frame,
     depth: u8,
@@ -342,6 +363,7 @@ impl Builder<'_> {
                 .map(|c| {
                     let mut l = Levels::default();
                     let r = self.rec(cell.child(c), &mut l, 0);
+                    self.flush(&mut l);
                     (r, l)
                 })
                 .collect();
@@ -358,6 +380,7 @@ impl Builder<'_> {
                         }
                         let mut l = Levels::default();
                         let r = self.rec(cell.child(c as u8), &mut l, 0);
+                        self.flush(&mut l);
                         *slots[c as usize].lock().expect("no worker panics while holding a slot") = Some((r, l));
                     }
                 });
@@ -373,8 +396,19 @@ impl Builder<'_> {
             .collect()
     }
 
+    /// Add the bytes `out` made since its last report to the memory meter.
+    fn flush(&self, out: &mut Levels) {
+        if let Some(meter) = &self.meter {
+            meter.add(std::mem::take(&mut out.pending));
+        }
+    }
+
     /// Build `cell` (at relative level `rel` of `out`).
     fn rec(&self, cell: CellBox, out: &mut Levels, rel: usize) -> Res {
+        if self.meter.as_ref().is_some_and(|m| m.is_over()) {
+            // Over the memory limit: unwind fast; `build` reports it.
+            return Res::Empty;
+        }
         let mut recursed = false;
         let res = match self.classify(cell) {
             Class::Outside => Res::Empty,
@@ -437,6 +471,12 @@ impl Builder<'_> {
         out.level(rel);
         out.masks[rel].push(m);
         out.leaves[rel].extend_from_slice(&recs[..n_recs]);
+        if let Some(meter) = &self.meter {
+            out.pending += meter.cost(n_recs);
+            if out.pending >= crate::budget::Meter::BATCH {
+                self.flush(out);
+            }
+        }
         Res::Node
     }
 

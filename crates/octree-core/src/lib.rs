@@ -18,6 +18,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod budget;
 pub mod build;
 pub mod channel;
 pub mod csg;
