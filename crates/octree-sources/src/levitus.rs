@@ -118,6 +118,17 @@ pub fn read_levitus(path: impl AsRef<Path>, region: &Region) -> Result<Ocean, Er
     let path = path.as_ref();
     let name = path.display().to_string();
     let fmt = |m: String| Error::new(name.clone(), ErrorKind::Format(m));
+    // The header's counts against the file's size first: the netcdf3
+    // crate allocates what they declare.
+    {
+        let f = std::fs::File::open(path).map_err(|e| Error::new(name.clone(), ErrorKind::Io(e)))?;
+        let len = f
+            .metadata()
+            .map_err(|e| Error::new(name.clone(), ErrorKind::Io(e)))?
+            .len();
+        crate::netcdf_header::check(std::io::BufReader::new(f), len)
+            .map_err(|m| fmt(format!("netCDF-3 header: {m}")))?;
+    }
     let mut r = FileReader::open(path).map_err(|e| match e {
         netcdf3::error::ReadError::IOErrorKind(k) => Error::new(name.clone(), ErrorKind::Io(k.into())),
         other => fmt(format!("cannot read as netCDF-3: {other}")),

@@ -36,6 +36,7 @@ pub mod city;
 pub mod error;
 pub mod field;
 pub mod levitus;
+pub mod netcdf_header;
 
 pub mod nifti;
 pub mod pdb;
