@@ -25,6 +25,7 @@ pub mod csg;
 pub mod error;
 pub mod frame;
 pub mod lod;
+mod member_index;
 pub mod node;
 pub mod progressive;
 pub mod solid;

@@ -144,14 +144,36 @@ impl Solid for BoxSolid {
 
 /// The union of several solids. Classification is conservative: `Inside`
 /// when one member holds the box, `Outside` when all miss it.
+///
+/// A union of more than [`Union::INDEXED_FROM`] members indexes them by
+/// their bounds (`member_index`), so that a box is tested against the
+/// members near it only; the answers are the same.
 pub struct Union {
     members: Vec<Box<dyn Solid + Send>>,
+    index: Option<crate::member_index::MemberIndex>,
 }
 
 impl Union {
+    /// Unions of more members than this get a spatial index.
+    pub const INDEXED_FROM: usize = 8;
+
     /// A union; `None` if `members` is empty.
     pub fn new(members: Vec<Box<dyn Solid + Send>>) -> Option<Union> {
-        (!members.is_empty()).then_some(Union { members })
+        let index = (members.len() > Self::INDEXED_FROM).then(|| crate::member_index::MemberIndex::new(&members));
+        (!members.is_empty()).then_some(Union { members, index })
+    }
+
+    /// The members that may meet `b`, in member order.
+    fn near(&self, b: &Aabb) -> crate::member_index::Near {
+        use crate::member_index::Near;
+        match &self.index {
+            None => Near::All(0..self.members.len()),
+            Some(ix) => {
+                let mut v = Vec::new();
+                ix.candidates(b, &mut v);
+                Near::Listed(v.into_iter())
+            }
+        }
     }
 }
 
@@ -171,8 +193,8 @@ impl Solid for Union {
 
     fn classify(&self, b: &Aabb) -> Class {
         let mut all_out = true;
-        for m in &self.members {
-            match m.classify(b) {
+        for i in self.near(b) {
+            match self.members[i].classify(b) {
                 Class::Inside => return Class::Inside,
                 Class::Boundary => all_out = false,
                 Class::Outside => {}
@@ -187,7 +209,7 @@ impl Solid for Union {
         // it). Else the first whose surface passes through the box. One
         // classification per member, as in `classify`.
         let mut first_boundary = None;
-        for m in &self.members {
+        for m in self.near(b).map(|i| &self.members[i]) {
             match m.classify(b) {
                 Class::Inside => return m.surface(b),
                 Class::Boundary if first_boundary.is_none() => first_boundary = Some(m),
@@ -200,7 +222,8 @@ impl Solid for Union {
     /// The members' points that lie in no other member's interior (told by
     /// classifying a tiny box around the point).
     fn surface_points(&self, b: &Aabb, lines: usize, out: &mut Vec<[f64; 3]>) {
-        let live: Vec<usize> = (0..self.members.len())
+        let live: Vec<usize> = self
+            .near(b)
             .filter(|&i| self.members[i].classify(b) == Class::Boundary)
             .collect();
         let eps = 1e-9 * (b.max[0] - b.min[0]);
@@ -211,10 +234,8 @@ impl Solid for Union {
             for &p in &mine {
                 let tiny = Aabb::new(p.map(|c| c - eps), p.map(|c| c + eps));
                 if !self
-                    .members
-                    .iter()
-                    .enumerate()
-                    .any(|(j, m)| j != i && m.classify(&tiny) == Class::Inside)
+                    .near(&tiny)
+                    .any(|j| j != i && self.members[j].classify(&tiny) == Class::Inside)
                 {
                     out.push(p);
                 }
@@ -226,11 +247,11 @@ impl Solid for Union {
         // Only members that meet the box bound its depth, and one that meets
         // it without a limit of its own keeps the build depth (`None` is the
         // deepest). Most unions have no limits at all: skip the classifying.
-        if self.members.iter().all(|m| m.depth_limit(b).is_none()) {
+        if self.near(b).all(|i| self.members[i].depth_limit(b).is_none()) {
             return None;
         }
         let mut limit = None;
-        for m in &self.members {
+        for m in self.near(b).map(|i| &self.members[i]) {
             if m.classify(b) == Class::Outside {
                 continue;
             }
