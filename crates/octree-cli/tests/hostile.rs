@@ -606,3 +606,21 @@ fn outputs_sigint_and_sigterm_remove_the_temporaries() {
     }
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn accepted_a_source_too_small_for_any_voxel_is_an_error() {
+    // A radius of 1e-300 built a tree of 0 leaves and exited 0.
+    let d = temp_dir("tiny");
+    std::fs::write(
+        d.join("t.ron"),
+        "Scene(source: Sphere((centre: (0, 0, 0), radius: 1e-300)), depth: 5, camera: (eye: (0, 0, 4), target: (0, 0, 0)))\n",
+    )
+    .unwrap();
+    fails(
+        &d,
+        &["build", "t.ron", "-o", "t.oct"],
+        &["t.ron", "fills no voxel at depth 5"],
+    );
+    assert!(!d.join("t.oct").exists());
+    std::fs::remove_dir_all(&d).ok();
+}

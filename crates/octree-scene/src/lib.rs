@@ -259,7 +259,17 @@ impl Scene {
         opts.frame = Some(frame);
         let mut tree = match expr {
             Expr::Leaf(solid) => {
-                octree_core::build(solid.as_ref(), &opts, progress).map_err(|e| build_err(e.to_string()))?
+                let t = octree_core::build(solid.as_ref(), &opts, progress).map_err(|e| build_err(e.to_string()))?;
+                // Only a `Csg` result may be empty (a difference can remove
+                // everything); a source that fills no voxel is a mistake.
+                if t.n_leaves() == 0 {
+                    let b = solid.bounds();
+                    return Err(build_err(format!(
+                        "source: fills no voxel at depth {} (its bounds {:?}..{:?} are smaller than a voxel,                          or lie outside the scene box); nothing would be drawn",
+                        opts.depth, b.min, b.max
+                    )));
+                }
+                t
             }
             csg @ Expr::Csg(..) => {
                 let want = opts.form;
