@@ -13,7 +13,12 @@
 //! A building is a prism: its footprint (a GeoJSON Polygon or MultiPolygon,
 //! holes allowed, even-odd rule) from 1 m below the lowest terrain under it
 //! to its `height` above the highest terrain under it (a flat roof).
-//! Footprints are found through a uniform 2D grid of polygon indices.
+//! Footprints are found through a uniform 2D grid of polygon indices, and
+//! the edges of a polygon of many edges through a grid of their own, both
+//! when its rings are checked for self-intersection and when a box, a ray
+//! or a nearest-wall query meets it: the work per box does not grow with
+//! the vertex count of a long ring, and the answers are those of a scan
+//! over all edges.
 //!
 //! Depths: [`City::depth_limit`] answers the building depth for boxes that
 //! meet a building's surface and the terrain depth elsewhere, so the terrain
@@ -321,7 +326,12 @@ fn parse_ring(r: &Value) -> Result<Vec<[f64; 2]>, String> {
 }
 
 /// Check a ring: at least four positions, closed, and simple (no two
-/// non-adjacent edges meet). O(n^2).
+/// non-adjacent edges meet, no two adjacent edges fold back over each
+/// other). The error names the first offending pair `(i, j)`, `i < j`, in
+/// lexicographic order. Rings of more than [`RING_INDEX_MIN`] edges test
+/// only the pairs an [`EdgeGrid`] finds near each other (about O(n) for
+/// rings of short edges, the same answer as all pairs); smaller rings test
+/// every pair.
 fn check_ring(ring: &[[f64; 2]]) -> Result<(), String> {
     if ring.len() < 4 {
         return Err(format!("has {} positions; a closed ring needs at least 4", ring.len()));
@@ -341,6 +351,38 @@ fn check_ring(ring: &[[f64; 2]]) -> Result<(), String> {
     if n < 3 {
         return Err("has fewer than three distinct corners".into());
     }
+    let bad = if n > RING_INDEX_MIN {
+        first_bad_pair_indexed(&pts)
+    } else {
+        first_bad_pair_all(&pts)
+    };
+    match bad {
+        None => Ok(()),
+        Some(BadPair { i, j, overlap: true }) => Err(format!("intersects itself: edges {i} and {j} overlap")),
+        Some(BadPair { i, j, overlap: false }) => Err(format!(
+            "intersects itself: edges {i} and {j} meet (self-intersecting polygon)"
+        )),
+    }
+}
+
+/// Rings of more edges than this are checked through an [`EdgeGrid`].
+const RING_INDEX_MIN: usize = 32;
+/// Polygons of more edges than this classify through a [`PolyIndex`].
+const POLY_INDEX_MIN: usize = 64;
+
+/// Two edges of a ring that break simplicity: adjacent ones that overlap
+/// (`overlap`) or non-adjacent ones that meet.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct BadPair {
+    i: usize,
+    j: usize,
+    overlap: bool,
+}
+
+/// The first bad pair of the closed ring `pts` (no repeated consecutive
+/// positions, at least 3 edges), testing every pair. O(n^2).
+fn first_bad_pair_all(pts: &[[f64; 2]]) -> Option<BadPair> {
+    let n = pts.len() - 1;
     for i in 0..n {
         for j in i + 1..n {
             let adjacent = j == i + 1 || (i == 0 && j == n - 1);
@@ -348,16 +390,290 @@ fn check_ring(ring: &[[f64; 2]]) -> Result<(), String> {
             if adjacent {
                 // Adjacent edges share one corner; they must not fold back over each other.
                 if collinear_overlap(a, b, c, d) {
-                    return Err(format!("intersects itself: edges {i} and {j} overlap"));
+                    return Some(BadPair { i, j, overlap: true });
                 }
             } else if segments_meet(a, b, c, d) {
-                return Err(format!(
-                    "intersects itself: edges {i} and {j} meet (self-intersecting polygon)"
-                ));
+                return Some(BadPair { i, j, overlap: false });
             }
         }
     }
-    Ok(())
+    None
+}
+
+/// [`first_bad_pair_all`] through an [`EdgeGrid`]: for each `i` in turn, the
+/// least `j > i` among the adjacent edges and the edges that share a grid
+/// cell with edge `i`. Two edges that [`segments_meet`] lie within rounding
+/// of each other, so they share a cell: the answer is the same.
+fn first_bad_pair_indexed(pts: &[[f64; 2]]) -> Option<BadPair> {
+    let n = pts.len() - 1;
+    let segs: Vec<[[f64; 2]; 2]> = (0..n).map(|i| [pts[i], pts[i + 1]]).collect();
+    let grid = EdgeGrid::new(&segs);
+    // stamp[j] == i: edge j was already tested against edge i.
+    let mut stamp = vec![usize::MAX; n];
+    for i in 0..n {
+        let [a, b] = segs[i];
+        if i + 1 < n && collinear_overlap(a, b, segs[i + 1][0], segs[i + 1][1]) {
+            return Some(BadPair {
+                i,
+                j: i + 1,
+                overlap: true,
+            });
+        }
+        let mut best = None;
+        if i == 0 && collinear_overlap(a, b, segs[n - 1][0], segs[n - 1][1]) {
+            best = Some(BadPair {
+                i,
+                j: n - 1,
+                overlap: true,
+            });
+        }
+        grid.segment_cells(a, b, |c| {
+            for &j in grid.cell(c) {
+                let j = j as usize;
+                let limit = best.map_or(n, |p: BadPair| p.j);
+                if j <= i + 1 || j >= limit || (i == 0 && j == n - 1) || stamp[j] == i {
+                    continue;
+                }
+                stamp[j] = i;
+                if segments_meet(a, b, segs[j][0], segs[j][1]) {
+                    best = Some(BadPair { i, j, overlap: false });
+                }
+            }
+        });
+        if best.is_some() {
+            return best;
+        }
+    }
+    None
+}
+
+/// A uniform grid over a set of segments (about four cells per segment,
+/// over their bounding box). Each segment is listed in every cell it
+/// passes through or comes within 1/256 of a cell of, so rounding in the
+/// grid's arithmetic (far smaller: cells are at least 2^-30 of the largest
+/// coordinate) never loses a segment from a cell it touches.
+#[derive(Clone, Debug)]
+struct EdgeGrid {
+    origin: [f64; 2],
+    cell: f64,
+    dims: [usize; 2],
+    /// Cell `c`'s segments are `items[start[c]..start[c + 1]]`.
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl EdgeGrid {
+    fn new(segs: &[[[f64; 2]; 2]]) -> EdgeGrid {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for s in segs {
+            for p in s {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+        }
+        let n = segs.len().max(1) as f64;
+        let (sx, sy) = (hi[0] - lo[0], hi[1] - lo[1]);
+        let big = lo.iter().chain(&hi).fold(0.0f64, |m, v| m.max(v.abs()));
+        let cell = (sx * sy / (4.0 * n))
+            .sqrt()
+            .max(sx.max(sy) / (4.0 * n))
+            .max(big * (-30.0f64).exp2());
+        let mut grid = EdgeGrid {
+            origin: lo,
+            cell,
+            dims: [1, 1],
+            start: Vec::new(),
+            items: Vec::new(),
+        };
+        if segs.len() > 1 && sx.is_finite() && sy.is_finite() && cell.is_finite() && cell > 0.0 {
+            // At most 4n + 4 sqrt(n) + 1 cells: cell >= sqrt(sx sy / 4n) and >= max(sx, sy) / 4n.
+            grid.dims = [sx, sy].map(|s| ((s / cell).ceil() as usize).max(1));
+        }
+        let cells = grid.dims[0] * grid.dims[1];
+        let mut count = vec![0u32; cells + 1];
+        for s in segs {
+            grid.segment_cells(s[0], s[1], |c| count[c + 1] += 1);
+        }
+        for c in 0..cells {
+            count[c + 1] += count[c];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0u32; count[cells] as usize];
+        for (e, s) in segs.iter().enumerate() {
+            grid.segment_cells(s[0], s[1], |c| {
+                items[fill[c] as usize] = e as u32;
+                fill[c] += 1;
+            });
+        }
+        grid.start = count;
+        grid.items = items;
+        grid
+    }
+
+    /// The cell index along axis `k` of coordinate `v`, clamped to the grid.
+    fn coord(&self, v: f64, k: usize) -> usize {
+        if self.dims[k] == 1 {
+            return 0;
+        }
+        let t = ((v - self.origin[k]) / self.cell).floor();
+        if t.is_nan() {
+            0
+        } else {
+            t.clamp(0.0, (self.dims[k] - 1) as f64) as usize
+        }
+    }
+
+    fn cell(&self, c: usize) -> &[u32] {
+        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+
+    /// Visit the cells the segment `ab` passes within `cell / 256` of,
+    /// column by column (some cells twice at most is harmless: visitors
+    /// either dedupe or count).
+    fn segment_cells(&self, a: [f64; 2], b: [f64; 2], mut visit: impl FnMut(usize)) {
+        if self.dims == [1, 1] {
+            visit(0);
+            return;
+        }
+        let m = self.cell / 256.0;
+        let (p, q) = if a[0] <= b[0] { (a, b) } else { (b, a) };
+        let (ylo, yhi) = (a[1].min(b[1]), a[1].max(b[1]));
+        for cx in self.coord(p[0] - m, 0)..=self.coord(q[0] + m, 0) {
+            let (mut y0, mut y1) = (ylo, yhi);
+            if q[0] > p[0] {
+                // The segment's y over this column, widened by m each side.
+                let x0 = (self.origin[0] + cx as f64 * self.cell - m).clamp(p[0], q[0]);
+                let x1 = (self.origin[0] + (cx + 1) as f64 * self.cell + m).clamp(p[0], q[0]);
+                let slope = (q[1] - p[1]) / (q[0] - p[0]);
+                let (ya, yb) = (p[1] + (x0 - p[0]) * slope, p[1] + (x1 - p[0]) * slope);
+                if ya.is_finite() && yb.is_finite() {
+                    y0 = ya.min(yb).clamp(ylo, yhi);
+                    y1 = ya.max(yb).clamp(ylo, yhi);
+                }
+            }
+            for cy in self.coord(y0 - m, 1)..=self.coord(y1 + m, 1) {
+                visit(cy * self.dims[0] + cx);
+            }
+        }
+    }
+}
+
+/// The edges of a polygon of many edges (all rings, in ring order) in an
+/// [`EdgeGrid`], so that a box, a ray or a nearest-edge query looks only at
+/// the edges near it. Each query gives exactly the answer of the scan over
+/// all edges (the tests compare them).
+#[derive(Clone, Debug)]
+struct PolyIndex {
+    segs: Vec<[[f64; 2]; 2]>,
+    grid: EdgeGrid,
+}
+
+impl PolyIndex {
+    fn new(poly: &Polygon) -> PolyIndex {
+        let segs: Vec<[[f64; 2]; 2]> = poly
+            .iter()
+            .flat_map(|ring| ring.windows(2).map(|w| [w[0], w[1]]))
+            .collect();
+        let grid = EdgeGrid::new(&segs);
+        PolyIndex { segs, grid }
+    }
+
+    /// Whether an edge meets the closed rectangle `lo..hi`.
+    fn meets_rect(&self, lo: [f64; 2], hi: [f64; 2]) -> bool {
+        let g = &self.grid;
+        let (x0, x1, y0, y1) = (
+            g.coord(lo[0], 0),
+            g.coord(hi[0], 0),
+            g.coord(lo[1], 1),
+            g.coord(hi[1], 1),
+        );
+        if (x1 - x0 + 1) * (y1 - y0 + 1) >= self.segs.len() {
+            return self.segs.iter().any(|s| segment_meets_rect(s[0], s[1], lo, hi));
+        }
+        (y0..=y1).any(|cy| {
+            (x0..=x1).any(|cx| {
+                g.cell(cy * g.dims[0] + cx).iter().any(|&e| {
+                    let s = self.segs[e as usize];
+                    segment_meets_rect(s[0], s[1], lo, hi)
+                })
+            })
+        })
+    }
+
+    /// [`point_in_polygon`]: the edges that cross the ray from `p` towards
+    /// +x lie in the cells of `p`'s row from one column left of `p` on.
+    fn contains(&self, p: [f64; 2]) -> bool {
+        let g = &self.grid;
+        let row = g.coord(p[1], 1);
+        let mut cand: Vec<u32> = Vec::new();
+        for cx in g.coord(p[0], 0).saturating_sub(1)..g.dims[0] {
+            cand.extend_from_slice(g.cell(row * g.dims[0] + cx));
+            if cand.len() > 2 * self.segs.len() {
+                cand = (0..self.segs.len() as u32).collect();
+                break;
+            }
+        }
+        cand.sort_unstable();
+        cand.dedup();
+        let mut inside = false;
+        for e in cand {
+            let [a, b] = self.segs[e as usize];
+            if crosses_ray(a, b, p) {
+                inside = !inside;
+            }
+        }
+        inside
+    }
+
+    /// The edges (ids, sorted, unique) that may be nearest to `q`: all that
+    /// lie within `cutoff(best)` of it, `best` the least distance found so
+    /// far. Cells are searched in square rings around `q`'s cell; an edge in
+    /// no searched cell lies at least `k` cells from `q` after ring `k`.
+    fn near(&self, q: [f64; 2], cutoff: impl Fn(f64) -> f64) -> Vec<u32> {
+        let g = &self.grid;
+        let (qx, qy) = (g.coord(q[0], 0) as i64, g.coord(q[1], 1) as i64);
+        let (w, h) = (g.dims[0] as i64, g.dims[1] as i64);
+        let kmax = qx.max(w - 1 - qx).max(qy).max(h - 1 - qy);
+        let mut cand: Vec<u32> = Vec::new();
+        let mut best = f64::INFINITY;
+        let take = |cx: i64, cy: i64, cand: &mut Vec<u32>, best: &mut f64| {
+            if (0..w).contains(&cx) && (0..h).contains(&cy) {
+                for &e in g.cell((cy * w + cx) as usize) {
+                    let [a, b] = self.segs[e as usize];
+                    let c = closest_on_segment(a, b, q);
+                    let d = ((c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2)).sqrt();
+                    if d < *best {
+                        *best = d;
+                    }
+                    cand.push(e);
+                }
+            }
+        };
+        for k in 0..=kmax {
+            for cy in qy - k..=qy + k {
+                if cy == qy - k || cy == qy + k {
+                    for cx in qx - k..=qx + k {
+                        take(cx, cy, &mut cand, &mut best);
+                    }
+                } else {
+                    take(qx - k, cy, &mut cand, &mut best);
+                    if k > 0 {
+                        take(qx + k, cy, &mut cand, &mut best);
+                    }
+                }
+            }
+            // One cell of slack for rounding.
+            if k >= 1 && (k - 1) as f64 * g.cell > cutoff(best) {
+                break;
+            }
+        }
+        cand.sort_unstable();
+        cand.dedup();
+        cand
+    }
 }
 
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -368,8 +684,15 @@ fn on_segment(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
     p[0] >= a[0].min(b[0]) && p[0] <= a[0].max(b[0]) && p[1] >= a[1].min(b[1]) && p[1] <= a[1].max(b[1])
 }
 
-/// Whether closed segments `ab` and `cd` share a point.
+/// Whether closed segments `ab` and `cd` share a point. Segments whose
+/// bounding boxes are apart never do (the sign tests alone could say so of
+/// nearly collinear ones, by rounding).
 fn segments_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    #[cfg(test)]
+    tests::SEGMENT_TESTS.with(|n| n.set(n.get() + 1));
+    if (0..2).any(|k| a[k].max(b[k]) < c[k].min(d[k]) || c[k].max(d[k]) < a[k].min(b[k])) {
+        return false;
+    }
     let d1 = cross(c, d, a);
     let d2 = cross(c, d, b);
     let d3 = cross(a, b, c);
@@ -399,8 +722,7 @@ fn point_in_polygon(poly: &Polygon, p: [f64; 2]) -> bool {
     let mut inside = false;
     for ring in poly {
         for k in 0..ring.len() - 1 {
-            let (a, b) = (ring[k], ring[k + 1]);
-            if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
+            if crosses_ray(ring[k], ring[k + 1], p) {
                 inside = !inside;
             }
         }
@@ -408,9 +730,17 @@ fn point_in_polygon(poly: &Polygon, p: [f64; 2]) -> bool {
     inside
 }
 
+/// Whether the edge `ab` crosses the ray from `p` towards +x (half-open in
+/// y, so a vertex on the ray counts once).
+fn crosses_ray(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> bool {
+    (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
+}
+
 /// Whether the closed segment `ab` meets the closed rectangle `lo..hi`
 /// (Liang-Barsky clipping).
 fn segment_meets_rect(a: [f64; 2], b: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> bool {
+    #[cfg(test)]
+    tests::RECT_TESTS.with(|n| n.set(n.get() + 1));
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for k in 0..2 {
         let d = b[k] - a[k];
@@ -453,9 +783,42 @@ struct Prism {
     hi: [f64; 2],
     z0: f64,
     z1: f64,
+    /// The edges in a grid, for polygons of more than [`POLY_INDEX_MIN`].
+    index: Option<Box<PolyIndex>>,
 }
 
 impl Prism {
+    fn new(poly: Polygon, lo: [f64; 2], hi: [f64; 2], z0: f64, z1: f64) -> Prism {
+        let edges: usize = poly.iter().map(|r| r.len().saturating_sub(1)).sum();
+        let index = (edges > POLY_INDEX_MIN).then(|| Box::new(PolyIndex::new(&poly)));
+        Prism {
+            poly,
+            lo,
+            hi,
+            z0,
+            z1,
+            index,
+        }
+    }
+
+    /// Whether an edge meets the closed rectangle `lo..hi`.
+    fn meets_rect(&self, lo: [f64; 2], hi: [f64; 2]) -> bool {
+        match &self.index {
+            Some(ix) => ix.meets_rect(lo, hi),
+            None => self
+                .poly
+                .iter()
+                .any(|ring| ring.windows(2).any(|w| segment_meets_rect(w[0], w[1], lo, hi))),
+        }
+    }
+
+    fn contains(&self, p: [f64; 2]) -> bool {
+        match &self.index {
+            Some(ix) => ix.contains(p),
+            None => point_in_polygon(&self.poly, p),
+        }
+    }
+
     fn classify(&self, b: &Aabb) -> Class {
         if b.max[2] <= self.z0 || b.min[2] >= self.z1 {
             return Class::Outside;
@@ -464,16 +827,12 @@ impl Prism {
         if (0..2).any(|k| hi[k] <= self.lo[k] || lo[k] >= self.hi[k]) {
             return Class::Outside;
         }
-        for ring in &self.poly {
-            for k in 0..ring.len() - 1 {
-                if segment_meets_rect(ring[k], ring[k + 1], lo, hi) {
-                    return Class::Boundary;
-                }
-            }
+        if self.meets_rect(lo, hi) {
+            return Class::Boundary;
         }
         // No edge meets the closed rectangle: it lies wholly inside or outside.
         let c = [(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5];
-        if !point_in_polygon(&self.poly, c) {
+        if !self.contains(c) {
             Class::Outside
         } else if b.min[2] > self.z0 && b.max[2] < self.z1 {
             Class::Inside
@@ -483,30 +842,46 @@ impl Prism {
     }
 
     /// Distance from `p` to this prism's nearest wall or roof, and that
-    /// surface's outward normal.
+    /// surface's outward normal. The nearest wall is the first of least
+    /// distance in ring order; an indexed polygon looks only at the edges
+    /// that can be nearer than the roof or the nearest edge found.
     fn nearest_surface(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
         let q = [p[0], p[1]];
-        let inside = point_in_polygon(&self.poly, q);
+        let inside = self.contains(q);
+        let roof = (self.z1 - p[2]).abs();
         let mut best = (f64::INFINITY, [0.0, 0.0, 1.0]);
-        for ring in &self.poly {
-            for k in 0..ring.len() - 1 {
-                let c = closest_on_segment(ring[k], ring[k + 1], q);
-                let d = ((c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2)).sqrt();
-                if d < best.0 {
-                    let n = if d > 1e-12 {
-                        let s = if inside { 1.0 } else { -1.0 };
-                        [s * (c[0] - q[0]) / d, s * (c[1] - q[1]) / d, 0.0]
-                    } else {
-                        let e = [ring[k + 1][0] - ring[k][0], ring[k + 1][1] - ring[k][1]];
-                        let probe = [q[0] + e[1] * 1e-6, q[1] - e[0] * 1e-6];
-                        let s = if point_in_polygon(&self.poly, probe) { -1.0 } else { 1.0 };
-                        [s * e[1], -s * e[0], 0.0]
-                    };
-                    best = (d, n);
+        let mut wall = |a: [f64; 2], b: [f64; 2]| {
+            let c = closest_on_segment(a, b, q);
+            let d = ((c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2)).sqrt();
+            if d < best.0 {
+                let n = if d > 1e-12 {
+                    let s = if inside { 1.0 } else { -1.0 };
+                    [s * (c[0] - q[0]) / d, s * (c[1] - q[1]) / d, 0.0]
+                } else {
+                    let e = [b[0] - a[0], b[1] - a[1]];
+                    let probe = [q[0] + e[1] * 1e-6, q[1] - e[0] * 1e-6];
+                    let s = if self.contains(probe) { -1.0 } else { 1.0 };
+                    [s * e[1], -s * e[0], 0.0]
+                };
+                best = (d, n);
+            }
+        };
+        match &self.index {
+            Some(ix) => {
+                let roof_cut = if inside { roof } else { f64::INFINITY };
+                for e in ix.near(q, |d| d.min(roof_cut)) {
+                    let [a, b] = ix.segs[e as usize];
+                    wall(a, b);
+                }
+            }
+            None => {
+                for ring in &self.poly {
+                    for w in ring.windows(2) {
+                        wall(w[0], w[1]);
+                    }
                 }
             }
         }
-        let roof = (self.z1 - p[2]).abs();
         if roof < best.0 && inside {
             best = (roof, [0.0, 0.0, 1.0]);
         }
@@ -639,7 +1014,7 @@ pub struct City {
 
 impl City {
     /// A city from its parts. `depths` are the terrain's and the buildings'
-    /// depth limits. O(heightmap + footprints).
+    /// depth limits. O(heightmap + footprint vertices).
     ///
     /// # Errors
     /// `ErrorKind::Options` for an empty extent or height range.
@@ -707,13 +1082,7 @@ impl City {
                         zmax = zmax.max(v);
                     }
                 }
-                prisms.push(Prism {
-                    poly: poly.clone(),
-                    lo,
-                    hi,
-                    z0: zmin - 1.0,
-                    z1: zmax + f.height,
-                });
+                prisms.push(Prism::new(poly.clone(), lo, hi, zmin - 1.0, zmax + f.height));
             }
         }
         let cell = 16.0 * dx.max(dy);
@@ -846,7 +1215,231 @@ impl Solid for City {
 
 #[cfg(test)]
 mod tests {
+    use std::cell::Cell;
+
     use super::*;
+
+    thread_local! {
+        /// Calls of `segments_meet` on this thread.
+        pub(super) static SEGMENT_TESTS: Cell<u64> = const { Cell::new(0) };
+        /// Calls of `segment_meets_rect` on this thread.
+        pub(super) static RECT_TESTS: Cell<u64> = const { Cell::new(0) };
+    }
+
+    /// A seeded xorshift generator of uniform `[0, 1)`.
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed | 1;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A closed ring through `pts` without repeated consecutive positions.
+    fn closed(mut pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+        pts.push(pts[0]);
+        pts.dedup();
+        pts
+    }
+
+    /// A star-shaped ring of `n` corners around `c`: radius `r(t)` at angle `t`.
+    fn star(n: usize, c: [f64; 2], mut r: impl FnMut(usize, f64) -> f64) -> Vec<[f64; 2]> {
+        closed(
+            (0..n)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / n as f64;
+                    let r = r(k, t);
+                    [c[0] + r * t.cos(), c[1] + r * t.sin()]
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn indexed_ring_check_matches_all_pairs() {
+        let mut r = rng(0x5eed_0014);
+        let (mut simple, mut crossed) = (0, 0);
+        for trial in 0..3000 {
+            let n = 3 + (r() * 150.0) as usize;
+            let pts = match trial % 4 {
+                // Corners on a small integer lattice: touching, collinear and
+                // overlapping edges, mostly self-intersecting.
+                0 => {
+                    let k = 2.0 + (r() * 10.0).floor();
+                    closed((0..n).map(|_| [(r() * k).floor(), (r() * k).floor()]).collect())
+                }
+                // Star-shaped, simple; radii on a lattice of quarter units.
+                1 => star(n, [0.5, -3.0], |_, _| 1.0 + (r() * 16.0).floor() * 0.25),
+                // Star-shaped, then one corner moved anywhere.
+                2 => {
+                    let mut p = star(n, [0.0, 0.0], |_, _| 1.0 + r());
+                    let m = (r() * (p.len() - 1) as f64) as usize;
+                    p[m] = [r() * 4.0 - 2.0, r() * 4.0 - 2.0];
+                    if m == 0 {
+                        let last = p.len() - 1;
+                        p[last] = p[0];
+                    }
+                    p.dedup();
+                    p
+                }
+                // Integer-rounded stars of large coordinates: corners on
+                // edges, edges along edges.
+                _ => star(n, [1e6, 2e6], |_, _| (3.0 + r() * 5.0).round())
+                    .into_iter()
+                    .map(|p| [p[0].round(), p[1].round()])
+                    .collect::<Vec<_>>(),
+            };
+            let mut pts = pts;
+            pts.dedup();
+            if pts.len() < 4 || pts[0] != pts[pts.len() - 1] {
+                continue;
+            }
+            let all = first_bad_pair_all(&pts);
+            assert_eq!(first_bad_pair_indexed(&pts), all, "trial {trial}: {pts:?}");
+            if all.is_some() {
+                crossed += 1;
+            } else {
+                simple += 1;
+            }
+        }
+        assert!(
+            simple > 500 && crossed > 500,
+            "{simple} simple, {crossed} self-intersecting"
+        );
+    }
+
+    #[test]
+    fn long_rings_are_checked_in_linear_work() {
+        // 60,000 corners: a star of long spikes and a wavy circle.
+        let n = 60_000;
+        let spikes = star(n, [300.0, 300.0], |k, _| if k % 2 == 0 { 100.0 } else { 60.0 });
+        let wavy = star(n, [300.0, 300.0], |_, t| 150.0 + 20.0 * (7.0 * t).sin());
+        for ring in [&spikes, &wavy] {
+            SEGMENT_TESTS.with(|c| c.set(0));
+            assert_eq!(check_ring(ring), Ok(()));
+            let tests = SEGMENT_TESTS.with(Cell::get);
+            // All pairs would be n^2 / 2 = 1.8e9.
+            assert!(tests < 200 * n as u64, "{tests} segment tests");
+        }
+        // Swap two corners: edges k - 1 and k + 1 cross (a bow tie).
+        let mut bent = wavy.clone();
+        bent.swap(30_000, 30_001);
+        let e = check_ring(&bent).unwrap_err();
+        assert_eq!(
+            e,
+            "intersects itself: edges 29999 and 30001 meet (self-intersecting polygon)"
+        );
+    }
+
+    /// A prism of `poly` with and without its edge index.
+    fn prism_pair(poly: Polygon) -> (Prism, Prism) {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in &poly[0] {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let indexed = Prism::new(poly, lo, hi, 0.0, 4.0);
+        assert!(indexed.index.is_some());
+        let mut plain = indexed.clone();
+        plain.index = None;
+        (indexed, plain)
+    }
+
+    #[test]
+    fn indexed_polygon_answers_like_the_scan() {
+        let mut r = rng(0x0c7a_0014);
+        // A wavy disc with a star-shaped hole, and a rectilinear comb on a
+        // unit lattice (queries land on corners and edges, and many edges
+        // are equally near).
+        let mut hole = star(300, [0.3, 0.0], |_, _| 1.0 + 0.5 * r());
+        hole.reverse();
+        let disc = vec![star(700, [0.0, 0.0], |_, t| 3.0 + 0.3 * (9.0 * t).sin()), hole];
+        let mut comb = vec![[0.0, 0.0], [40.0, 0.0]];
+        for k in (0..20).rev() {
+            let x = 2.0 * k as f64;
+            comb.extend([[x + 2.0, 5.0], [x + 1.0, 5.0], [x + 1.0, 1.0], [x, 1.0]]);
+        }
+        let comb = vec![closed(comb)];
+        for (poly, span) in [(disc, 4.0), (comb, 42.0)] {
+            let (indexed, plain) = prism_pair(poly);
+            let lattice = span > 10.0;
+            let at = |r: &mut dyn FnMut() -> f64, scale: f64| {
+                let v = [r() * span * 1.1 - 0.05 * span, r() * span * 1.1 - 0.05 * span];
+                if lattice {
+                    v.map(|x| (x * scale).round() / scale)
+                } else {
+                    v
+                }
+            };
+            for _ in 0..4000 {
+                let p = at(&mut r, 2.0);
+                let z = r() * 5.0 - 0.5;
+                assert_eq!(indexed.contains(p), plain.contains(p), "{p:?}");
+                let (d0, n0) = indexed.nearest_surface([p[0], p[1], z]);
+                let (d1, n1) = plain.nearest_surface([p[0], p[1], z]);
+                assert!(
+                    d0.to_bits() == d1.to_bits() && n0 == n1,
+                    "{p:?} {z}: {d0} {n0:?} / {d1} {n1:?}"
+                );
+                let size = span * (-(r() * 12.0)).exp2();
+                let q = at(&mut r, 1.0);
+                let b = Aabb::new([q[0], q[1], z], [q[0] + size, q[1] + size, z + size]);
+                assert_eq!(indexed.classify(&b), plain.classify(&b), "{b:?}");
+            }
+        }
+    }
+
+    /// A solid that counts its classifications.
+    struct Counted<'a>(&'a City, std::sync::atomic::AtomicU64);
+
+    impl Solid for Counted<'_> {
+        fn bounds(&self) -> Aabb {
+            self.0.bounds()
+        }
+        fn classify(&self, b: &Aabb) -> Class {
+            self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            self.0.classify(b)
+        }
+        fn surface(&self, b: &Aabb) -> Surface {
+            self.0.surface(b)
+        }
+        fn depth_limit(&self, b: &Aabb) -> Option<u8> {
+            self.0.depth_limit(b)
+        }
+    }
+
+    #[test]
+    fn long_footprint_builds_with_local_work() {
+        let (w, h) = (12, 10);
+        let hm = Heightmap::new(w, h, vec![1.0; w * h], "<t>").unwrap();
+        let spec = TerrainSpec {
+            extent: [0.0, 0.0, 12.0, 10.0],
+            height_range: (0.0, 10.0),
+        };
+        let ring = star(60_000, [6.0, 5.0], |_, t| 4.0 + 0.4 * (7.0 * t).sin());
+        let fp = vec![Footprint {
+            polygons: vec![vec![ring]],
+            height: 3.0,
+        }];
+        let city = City::new(&spec, &hm, Texture::uniform([1, 2, 3]), &fp, (5, 7)).unwrap();
+        let counted = Counted(&city, Default::default());
+        let opts = octree_core::BuildOptions {
+            depth: 7,
+            threads: 1,
+            ..Default::default()
+        };
+        RECT_TESTS.with(|c| c.set(0));
+        let tree = octree_core::build(&counted, &opts, &|_| {}).unwrap();
+        let (rect, calls) = (RECT_TESTS.with(Cell::get), counted.1.into_inner());
+        assert!(tree.kind_counts().boundary_voxel > 1000, "{:?}", tree.kind_counts());
+        // The scan over all edges: up to 60,000 a classification.
+        assert!(rect < 500 * calls, "{rect} rectangle tests in {calls} classifications");
+    }
 
     fn square(x0: f64, y0: f64, s: f64) -> Vec<[f64; 2]> {
         vec![[x0, y0], [x0 + s, y0], [x0 + s, y0 + s], [x0, y0 + s], [x0, y0]]
