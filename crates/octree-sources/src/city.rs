@@ -447,8 +447,8 @@ fn first_bad_pair_indexed(pts: &[[f64; 2]]) -> Option<BadPair> {
     None
 }
 
-/// A uniform grid over a set of segments (about four cells per segment,
-/// over their bounding box). Each segment is listed in every cell it
+/// A uniform grid over a set of segments (at most about four cells per
+/// segment, over their bounding box). Each segment is listed in every cell it
 /// passes through or comes within 1/256 of a cell of, so rounding in the
 /// grid's arithmetic (far smaller: cells are at least 2^-30 of the largest
 /// coordinate) never loses a segment from a cell it touches.
@@ -458,7 +458,7 @@ struct EdgeGrid {
     cell: f64,
     dims: [usize; 2],
     /// Cell `c`'s segments are `items[start[c]..start[c + 1]]`.
-    start: Vec<u32>,
+    start: Vec<usize>,
     items: Vec<u32>,
 }
 
@@ -477,9 +477,18 @@ impl EdgeGrid {
         let n = segs.len().max(1) as f64;
         let (sx, sy) = (hi[0] - lo[0], hi[1] - lo[1]);
         let big = lo.iter().chain(&hi).fold(0.0f64, |m, v| m.max(v.abs()));
+        // Long edges are listed in every cell along them: a cell of at least
+        // the L1 length of all segments / 28n bounds the listings by about
+        // 3 L1 / cell + 9n < 100n (a zigzag of edges across the whole ring
+        // would otherwise list n^1.5).
+        let l1: f64 = segs
+            .iter()
+            .map(|[a, b]| (b[0] - a[0]).abs() + (b[1] - a[1]).abs())
+            .sum();
         let cell = (sx * sy / (4.0 * n))
             .sqrt()
             .max(sx.max(sy) / (4.0 * n))
+            .max(l1 / (28.0 * n))
             .max(big * (-30.0f64).exp2());
         let mut grid = EdgeGrid {
             origin: lo,
@@ -493,7 +502,7 @@ impl EdgeGrid {
             grid.dims = [sx, sy].map(|s| ((s / cell).ceil() as usize).max(1));
         }
         let cells = grid.dims[0] * grid.dims[1];
-        let mut count = vec![0u32; cells + 1];
+        let mut count = vec![0usize; cells + 1];
         for s in segs {
             grid.segment_cells(s[0], s[1], |c| count[c + 1] += 1);
         }
@@ -501,10 +510,10 @@ impl EdgeGrid {
             count[c + 1] += count[c];
         }
         let mut fill = count.clone();
-        let mut items = vec![0u32; count[cells] as usize];
+        let mut items = vec![0u32; count[cells]];
         for (e, s) in segs.iter().enumerate() {
             grid.segment_cells(s[0], s[1], |c| {
-                items[fill[c] as usize] = e as u32;
+                items[fill[c]] = e as u32;
                 fill[c] += 1;
             });
         }
@@ -527,7 +536,7 @@ impl EdgeGrid {
     }
 
     fn cell(&self, c: usize) -> &[u32] {
-        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+        &self.items[self.start[c]..self.start[c + 1]]
     }
 
     /// Visit the cells the segment `ab` passes within `cell / 256` of,
@@ -1320,8 +1329,10 @@ mod tests {
             SEGMENT_TESTS.with(|c| c.set(0));
             assert_eq!(check_ring(ring), Ok(()));
             let tests = SEGMENT_TESTS.with(Cell::get);
-            // All pairs would be n^2 / 2 = 1.8e9.
-            assert!(tests < 200 * n as u64, "{tests} segment tests");
+            // All pairs would be n^2 / 2 = 1.8e9. The spikes (40 units long,
+            // cells of about 1.8, coarsened so that long edges list in
+            // bounded memory) take about 310 a corner, the circle fewer.
+            assert!(tests < 500 * n as u64, "{tests} segment tests");
         }
         // Swap two corners: edges k - 1 and k + 1 cross (a bow tie).
         let mut bent = wavy.clone();
@@ -1331,6 +1342,28 @@ mod tests {
             e,
             "intersects itself: edges 29999 and 30001 meet (self-intersecting polygon)"
         );
+    }
+
+    /// A zigzag of `n` long edges across `[0, w]`, closed down the left.
+    fn zigzag(n: usize, w: f64) -> Vec<[f64; 2]> {
+        let mut pts: Vec<[f64; 2]> = (0..n).map(|k| [if k % 2 == 0 { 0.0 } else { w }, k as f64]).collect();
+        pts.extend([[-1.0, (n - 1) as f64], [-1.0, 0.0]]);
+        closed(pts)
+    }
+
+    #[test]
+    fn rings_of_long_edges_are_listed_in_bounded_memory() {
+        let mut bent = zigzag(3000, 500.0);
+        assert_eq!(first_bad_pair_indexed(&bent), None);
+        bent[1500][0] = -2.0;
+        let all = first_bad_pair_all(&bent);
+        assert!(all.is_some());
+        assert_eq!(first_bad_pair_indexed(&bent), all);
+        for ring in [zigzag(60_000, 1e4), star(60_000, [0.0, 0.0], |k, _| [1.0, 1e3][k % 2])] {
+            let segs: Vec<[[f64; 2]; 2]> = ring.windows(2).map(|w| [w[0], w[1]]).collect();
+            let grid = EdgeGrid::new(&segs);
+            assert!(grid.items.len() < 100 * segs.len(), "{} listings", grid.items.len());
+        }
     }
 
     /// A prism of `poly` with and without its edge index.
