@@ -18,12 +18,14 @@
 
 #![forbid(unsafe_code)]
 
+pub mod budget;
 pub mod build;
 pub mod channel;
 pub mod csg;
 pub mod error;
 pub mod frame;
 pub mod lod;
+mod member_index;
 pub mod node;
 pub mod solid;
 pub mod storage;

@@ -285,7 +285,24 @@ impl Scene {
         let mut opts = self.build_options(threads, form);
         opts.frame = Some(frame);
         let mut tree = match expr {
-            Expr::Leaf(solid) => octree_core::build(solid.as_ref(), &opts, progress).map_err(build_err)?,
+            Expr::Leaf(solid) => {
+                let t = octree_core::build(solid.as_ref(), &opts, progress).map_err(build_err)?;
+                // Only a `Csg` result may be empty (a difference can remove
+                // everything); a source that fills no voxel is a mistake.
+                if t.n_leaves() == 0 {
+                    let b = solid.bounds();
+                    return Err(SceneError::invalid(
+                        &self.file,
+                        "source",
+                        format!(
+                            "fills no voxel at depth {} (its bounds {:?}..{:?} are smaller than a voxel, \
+                             or lie outside the scene box); nothing would be drawn",
+                            opts.depth, b.min, b.max
+                        ),
+                    ));
+                }
+                t
+            }
             csg @ Expr::Csg(..) => {
                 let want = opts.form;
                 opts.form = Form::Volume;

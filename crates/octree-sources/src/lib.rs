@@ -42,6 +42,7 @@ pub mod error;
 pub mod field;
 pub mod las;
 pub mod levitus;
+pub mod netcdf_header;
 
 pub mod nifti;
 pub mod pdb;
