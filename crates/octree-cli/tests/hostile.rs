@@ -425,6 +425,44 @@ fn accepted_ignored_flag_combinations_are_errors() {
 }
 
 #[test]
+fn accepted_a_trace_direction_too_small_to_trace_is_an_error() {
+    // A direction of 1e-320 towards the box was traced as a "miss": its
+    // parameter to the root's planes overflowed.
+    let d = temp_dir("tiny-dir");
+    std::fs::write(d.join("box.ron"), BOX_SCENE).unwrap();
+    ok(&d, &["build", "box.ron", "-o", "box.oct"]);
+    std::fs::write(d.join("tiny.txt"), "0.5 0.5 -5 0 0 1e-320\n").unwrap();
+    fails(
+        &d,
+        &["trace", "box.oct", "--rays", "tiny.txt"],
+        &["tiny.txt:1", "field dx dy dz", "too small"],
+    );
+    std::fs::write(d.join("tiny.txt"), "8192 8192 -5 0 0 1e-320\n").unwrap();
+    fails(
+        &d,
+        &["trace", "box.oct", "--rays", "tiny.txt", "--integer-frame"],
+        &["tiny.txt:1", "too small"],
+    );
+    // Finite numbers that overflow the tree's frame are not "not finite".
+    std::fs::write(d.join("far.txt"), "1e306 0.5 -5 0 0 1\n").unwrap();
+    let args = ["trace", "box.oct", "--rays", "far.txt"];
+    let o = octree(&d, &args);
+    check_fails(
+        &o,
+        &args,
+        &["far.txt:1", "field ox oy oz", "overflows in the tree's integer frame"],
+    );
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("not finite"));
+    // The same ray with an ordinary (or merely small) direction hits.
+    std::fs::write(d.join("small.txt"), "0.5 0.5 -5 0 0 1e-3\n0.5 0.5 -5 0 0 1\n").unwrap();
+    let out = ok(&d, &["trace", "box.oct", "--rays", "small.txt"]);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert!(lines.iter().all(|l| l.starts_with("hit 4 ")), "{out}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
 fn accepted_scene_box_disjoint_from_the_source_is_an_error() {
     let d = temp_dir("scene-box");
     let scene = BOX_SCENE.replace(
