@@ -73,9 +73,10 @@ fn to_index(tree: &Tree, r: &RayLine, integer_frame: bool, file: &str) -> Result
             RayError::NonFiniteOrigin => ("ox oy oz", r.origin),
             RayError::NonFiniteDirection | RayError::ZeroDirection => ("dx dy dz", r.dir),
         };
-        // The line's numbers are finite (parse_rays checked them): a
-        // non-finite or vanished value here comes from the tree's frame.
-        if integer_frame {
+        // The line's numbers are finite (parse_rays checked them): when the
+        // world ray itself is valid, a non-finite or vanished value comes
+        // from the tree's frame.
+        if integer_frame || WorldRay::new(r.origin, r.dir).is_err() {
             CliError(format!("{file}:{}: field {field}: {e}", r.line))
         } else {
             CliError(format!(
