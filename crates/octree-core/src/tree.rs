@@ -470,6 +470,77 @@ impl Tree {
             .expect("pruning a valid volume tree gives a valid shell")
     }
 
+    /// This tree with only the leaves `keep` accepts (called once per leaf
+    /// with its cell, kind and index, in leaf-index order), intermediate
+    /// nodes left without leaves pruned, and the channels kept for the
+    /// surviving leaves; with, for each leaf of the result in its leaf
+    /// order, its index in `self`. Form, depth and frame stay; aggregates
+    /// are dropped. Pruning keeps the breadth-first order of what remains,
+    /// so the kept leaves keep their relative order. O(nodes + leaves).
+    pub fn retain_leaves(&self, mut keep: impl FnMut(CellBox, NodeKind, u32) -> bool) -> (Tree, Vec<u32>) {
+        let mut kept_leaf = vec![false; self.n_leaves as usize];
+        let mut kept = Vec::new();
+        self.for_each_leaf(|cell, kind, leaf| {
+            if keep(cell, kind, leaf) {
+                kept_leaf[leaf as usize] = true;
+                kept.push(leaf);
+            }
+        });
+        let bare = |root: Root| {
+            Tree::from_bfs(
+                self.form,
+                self.depth,
+                self.frame,
+                root,
+                &[],
+                self.channels.select(&kept),
+            )
+            .expect("an empty or one-leaf root is valid")
+        };
+        match self.root {
+            Root::Empty => return (bare(Root::Empty), kept),
+            Root::Leaf(_) if kept.is_empty() => return (bare(Root::Empty), kept),
+            Root::Leaf(k) => return (bare(Root::Leaf(k)), kept),
+            Root::Node => {}
+        }
+        // Bottom-up, as `to_shell`: children come after parents.
+        let n = self.nodes.len();
+        let mut new_masks = vec![Masks::default(); n];
+        for i in (0..n).rev() {
+            let node = &self.nodes[i];
+            let old = node.masks();
+            let mut m = Masks::default();
+            for c in 0..8u8 {
+                let bit = 1u8 << c;
+                match node.child(c) {
+                    Child::Empty => {}
+                    Child::Leaf { leaf, .. } => {
+                        if kept_leaf[leaf as usize] {
+                            m.child |= bit;
+                            m.leaf |= bit;
+                            m.boundary |= old.boundary & bit;
+                            m.term |= old.term & bit;
+                        }
+                    }
+                    Child::Node(j) => {
+                        if new_masks[j as usize].child != 0 {
+                            m.child |= bit;
+                        }
+                    }
+                }
+            }
+            new_masks[i] = m;
+        }
+        let masks: Vec<Masks> = new_masks.into_iter().filter(|m| m.child != 0).collect();
+        if masks.is_empty() {
+            return (bare(Root::Empty), kept);
+        }
+        let channels = self.channels.select(&kept);
+        let tree = Tree::from_bfs(self.form, self.depth, self.frame, Root::Node, &masks, channels)
+            .expect("pruning leaves of a valid tree gives a valid tree");
+        (tree, kept)
+    }
+
     fn clone_as_shell(&self) -> Tree {
         let mut t = self.clone();
         t.form = Form::Shell;

@@ -1459,3 +1459,38 @@ proptest! {
         check_solid(&b, &BoxI::of(&b), depth);
     }
 }
+
+#[test]
+fn retain_leaves_keeps_exactly_the_chosen_leaves_in_order() {
+    for (solid, frame) in zoo() {
+        for spec in specs() {
+            for form in [Form::Volume, Form::Shell] {
+                let o = BuildOptions {
+                    channels: spec,
+                    ..opts(5, form, frame)
+                };
+                let tree = build_with(solid.as_ref(), &o);
+                let all = leaves(&tree);
+                // Keep the leaves in the lower x half of the cube: whole
+                // subtrees at depth 1, as a partition would.
+                let (part, map) = tree.retain_leaves(|cell, _, _| cell.origin()[0] < 1 << 13);
+                let want: Vec<LeafView> = all.iter().filter(|l| l.cell.origin()[0] < 1 << 13).cloned().collect();
+                assert!(!want.is_empty() && want.len() < all.len(), "the test splits the tree");
+                assert_eq!(leaves(&part), want);
+                assert_eq!(map.len(), want.len());
+                for (i, &g) in map.iter().enumerate() {
+                    assert_eq!(all[g as usize], want[i], "leaf {i} maps to its index in the whole tree");
+                }
+                assert!(map.windows(2).all(|w| w[0] < w[1]), "relative order is kept");
+                assert_eq!(
+                    (part.form(), part.depth(), part.frame()),
+                    (tree.form(), tree.depth(), tree.frame())
+                );
+                // All and nothing.
+                assert_eq!(tree.retain_leaves(|_, _, _| true).0, tree);
+                let (none, map) = tree.retain_leaves(|_, _, _| false);
+                assert_eq!((none.root(), none.n_leaves(), map.len()), (Root::Empty, 0, 0));
+            }
+        }
+    }
+}

@@ -20,6 +20,7 @@
 pub mod float;
 pub mod hit;
 pub mod integer;
+pub mod order;
 pub mod ray;
 #[cfg(feature = "reference")]
 pub mod reference;

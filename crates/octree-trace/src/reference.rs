@@ -29,9 +29,8 @@
 //! `IndexRay` range invariant (plane points within `[-2^14, 2 * 2^14]`
 //! units unless the ray misses) bounds them by `2^89`.
 
-use std::cmp::Ordering;
-
-use crate::{Hit, IndexRay, ONE, ROOT_TICKS};
+use crate::order::{End, earlier, span};
+use crate::{Hit, IndexRay};
 use octree_core::{CellBox, Tree};
 
 /// First leaf hit by `ray` under the boundary rule (module docs).
@@ -85,172 +84,11 @@ pub fn crosses(cell: CellBox, ray: &IndexRay) -> bool {
     !ray.misses() && !span(cell, ray).is_empty()
 }
 
-/// Whether `a` comes before `b` as entry ends in the direction of travel:
-/// strictly earlier, or at the same coordinate and closed where `b` is open.
-fn earlier(a: End, b: End, positive: bool) -> bool {
-    let ord = a.at.cmp(b.at);
-    let ahead = if positive { Ordering::Less } else { Ordering::Greater };
-    ord == ahead || (ord == Ordering::Equal && a.closed && !b.closed)
-}
-
-/// The set of main coordinates `m` at which `ray` lies in `cell`'s box
-/// (ignoring `misses`).
-fn span(cell: CellBox, ray: &IndexRay) -> Span {
-    let main = ray.main();
-    let (lower, upper) = ray.planes();
-    let lo = |axis: usize| cell.origin()[axis] as i64 * ONE;
-    let hi = |axis: usize| (cell.origin()[axis] + cell.edge()) as i64 * ONE;
-    // Main axis: lo <= m < hi.
-    let mut s = Span::ALL
-        .above(End::closed(Rat::int(lo(main))))
-        .below(End::open(Rat::int(hi(main))));
-    if let Some(start) = ray.start() {
-        let e = End::closed(Rat::int(start));
-        s = if ray.positive() { s.above(e) } else { s.below(e) };
-    }
-    for (k, axis) in crate::other_axes(main).into_iter().enumerate() {
-        // The coordinate is c(m) = l + d * m / R; require lo <= c(m) < hi.
-        let (l, d) = (lower[k], upper[k] - lower[k]);
-        let (a, b) = (lo(axis), hi(axis));
-        if d == 0 {
-            if !(a <= l && l < b) {
-                return Span::EMPTY;
-            }
-            continue;
-        }
-        // lo <= c(m)  <=>  d * m >= (a - l) * R;  c(m) < hi  <=>  d * m < (b - l) * R.
-        let at_lo = Rat::new((a - l) as i128 * ROOT_TICKS as i128, d as i128);
-        let at_hi = Rat::new((b - l) as i128 * ROOT_TICKS as i128, d as i128);
-        s = if d > 0 {
-            s.above(End::closed(at_lo)).below(End::open(at_hi))
-        } else {
-            // Dividing by a negative d turns both inequalities around.
-            s.below(End::closed(at_lo)).above(End::open(at_hi))
-        };
-    }
-    s
-}
-
-/// A rational number `num / den`, `den > 0`.
-#[derive(Clone, Copy, Debug)]
-struct Rat {
-    num: i128,
-    den: i128,
-}
-
-impl Rat {
-    fn int(v: i64) -> Rat {
-        Rat { num: v as i128, den: 1 }
-    }
-
-    fn new(num: i128, den: i128) -> Rat {
-        assert!(den != 0, "zero denominator");
-        if den < 0 {
-            Rat { num: -num, den: -den }
-        } else {
-            Rat { num, den }
-        }
-    }
-
-    /// Exact comparison by cross-multiplication (both denominators positive).
-    fn cmp(self, other: Rat) -> Ordering {
-        (self.num * other.den).cmp(&(other.num * self.den))
-    }
-
-    fn to_f64(self) -> f64 {
-        self.num as f64 / self.den as f64
-    }
-}
-
-/// One end of an interval of main coordinates.
-#[derive(Clone, Copy, Debug)]
-struct End {
-    at: Rat,
-    closed: bool,
-}
-
-impl End {
-    fn closed(at: Rat) -> End {
-        End { at, closed: true }
-    }
-
-    fn open(at: Rat) -> End {
-        End { at, closed: false }
-    }
-}
-
-/// An interval of main coordinates; `None` ends are unbounded.
-#[derive(Clone, Copy, Debug)]
-struct Span {
-    lo: Option<End>,
-    hi: Option<End>,
-    empty: bool,
-}
-
-impl Span {
-    const ALL: Span = Span {
-        lo: None,
-        hi: None,
-        empty: false,
-    };
-    const EMPTY: Span = Span {
-        lo: None,
-        hi: None,
-        empty: true,
-    };
-
-    /// The intersection with `{m >= e}` (closed `e`) or `{m > e}` (open).
-    fn above(self, e: End) -> Span {
-        let lo = match self.lo {
-            None => e,
-            Some(cur) => match e.at.cmp(cur.at) {
-                Ordering::Greater => e,
-                Ordering::Less => cur,
-                // The same bound: open if either is open.
-                Ordering::Equal => End {
-                    at: cur.at,
-                    closed: cur.closed && e.closed,
-                },
-            },
-        };
-        Span { lo: Some(lo), ..self }
-    }
-
-    /// The intersection with `{m <= e}` (closed `e`) or `{m < e}` (open).
-    fn below(self, e: End) -> Span {
-        let hi = match self.hi {
-            None => e,
-            Some(cur) => match e.at.cmp(cur.at) {
-                Ordering::Less => e,
-                Ordering::Greater => cur,
-                Ordering::Equal => End {
-                    at: cur.at,
-                    closed: cur.closed && e.closed,
-                },
-            },
-        };
-        Span { hi: Some(hi), ..self }
-    }
-
-    fn is_empty(&self) -> bool {
-        if self.empty {
-            return true;
-        }
-        match (self.lo, self.hi) {
-            (Some(lo), Some(hi)) => match lo.at.cmp(hi.at) {
-                Ordering::Greater => true,
-                Ordering::Equal => !(lo.closed && hi.closed),
-                Ordering::Less => false,
-            },
-            _ => false,
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::testing::{all_masks_depth1, tree_from_leaves};
+    use crate::{ONE, ROOT_TICKS};
     use octree_core::{Form, NodeKind, ROOT_EDGE};
 
     const R: i64 = ROOT_TICKS;
