@@ -475,7 +475,8 @@ impl Tree {
     /// nodes left without leaves pruned, and the channels kept for the
     /// surviving leaves; with, for each leaf of the result in its leaf
     /// order, its index in `self`. Form, depth and frame stay; aggregates
-    /// are dropped. Pruning keeps the breadth-first order of what remains,
+    /// are dropped; the surface fit's statistics stay the whole tree's, its
+    /// plane count capped at the leaves kept. Pruning keeps the breadth-first order of what remains,
     /// so the kept leaves keep their relative order. O(nodes + leaves).
     pub fn retain_leaves(&self, mut keep: impl FnMut(CellBox, NodeKind, u32) -> bool) -> (Tree, Vec<u32>) {
         let mut kept_leaf = vec![false; self.n_leaves as usize];
@@ -487,15 +488,8 @@ impl Tree {
             }
         });
         let bare = |root: Root| {
-            Tree::from_bfs(
-                self.form,
-                self.depth,
-                self.frame,
-                root,
-                &[],
-                self.channels.select(&kept),
-            )
-            .expect("an empty or one-leaf root is valid")
+            Tree::from_bfs(self.form, self.depth, self.frame, root, &[], self.select_capped(&kept))
+                .expect("an empty or one-leaf root is valid")
         };
         match self.root {
             Root::Empty => return (bare(Root::Empty), kept),
@@ -535,10 +529,21 @@ impl Tree {
         if masks.is_empty() {
             return (bare(Root::Empty), kept);
         }
-        let channels = self.channels.select(&kept);
+        let channels = self.select_capped(&kept);
         let tree = Tree::from_bfs(self.form, self.depth, self.frame, Root::Node, &masks, channels)
             .expect("pruning leaves of a valid tree gives a valid tree");
         (tree, kept)
+    }
+
+    /// The channels of the leaves `kept`; the surface fit's statistics stay
+    /// the whole tree's (upper bounds), its plane count capped at the
+    /// leaves kept.
+    fn select_capped(&self, kept: &[u32]) -> Channels {
+        let mut ch = self.channels.select(kept);
+        if let Some(s) = &mut ch.surface {
+            s.fit.planes = s.fit.planes.min(kept.len() as u64);
+        }
+        ch
     }
 
     fn clone_as_shell(&self) -> Tree {
