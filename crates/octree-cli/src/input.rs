@@ -88,16 +88,7 @@ pub fn load_to_depth(
                     t
                 }
             };
-            let camera = Camera::overview(&tree, 800, 600)?;
-            let ch = tree.channels();
-            let shading = Shading {
-                lighting: if ch.normal.is_none() && ch.diffuse.is_some() {
-                    Lighting::Precomputed
-                } else {
-                    Lighting::Normals
-                },
-                ..Shading::default()
-            };
+            let (camera, shading) = oct_view(&tree)?;
             (p.display().to_string(), tree, camera, shading, 0.0)
         }
         Some(p) if is_ron(p) => {
@@ -125,6 +116,24 @@ pub fn load_to_depth(
         build_seconds,
         bytes_read,
     })
+}
+
+/// The view of a bare `.oct` tree: the overview camera at 800 x 600 and the
+/// default lights, on its normals (or on its precomputed diffuse channel
+/// when it has that and no normals). Depends only on the frame and the
+/// channels, so every part of a partition gets the whole tree's view.
+pub fn oct_view(tree: &Tree) -> Result<(Camera, Shading), CliError> {
+    let camera = Camera::overview(tree, 800, 600)?;
+    let ch = tree.channels();
+    let shading = Shading {
+        lighting: if ch.normal.is_none() && ch.diffuse.is_some() {
+            Lighting::Precomputed
+        } else {
+            Lighting::Normals
+        },
+        ..Shading::default()
+    };
+    Ok((camera, shading))
 }
 
 fn has_ext(p: &Path, ext: &str) -> bool {

@@ -13,6 +13,7 @@
 #![forbid(unsafe_code)]
 
 mod csg_cmd;
+mod dist_cmd;
 mod error;
 mod gpu_cmd;
 mod input;
@@ -94,6 +95,14 @@ enum Command {
         to zero. Shows a spinner on a terminal."
     )]
     Csg(CsgArgs),
+    /// Split a built tree by subtrees into parts for `render --distributed`.
+    #[command(
+        long_about = "Split a built .oct tree into parts of about equal leaf counts, each a whole set of \
+        subtrees, written as a folder: partition.json (the manifest) and per part an .oct tree and a leaf map \
+        (docs/FORMAT.md section 10). `mpirun -n N octree render DIR --distributed` then has each rank read only \
+        its parts (docs/DISTRIBUTED.md)."
+    )]
+    Partition(dist_cmd::PartitionArgs),
 }
 
 /// Pixel schedules that `--schedule` accepts.
@@ -205,6 +214,18 @@ struct RenderArgs {
     /// square or a disc across the leaf's normal (needs a normal channel).
     #[arg(long, value_enum, value_name = "SHAPE")]
     surfel: Option<SurfelArg>,
+    /// Sort-last across MPI ranks (`mpirun -n N octree render DIR --distributed`): SCENE is a partition folder
+    /// (`octree partition`); each rank reads only its parts, and the frames are composited by nearest hit,
+    /// exactly: the image, --depth-out and --id-out equal `octree render TREE.oct`'s bit for bit. More than one
+    /// rank needs the command built with `--features mpi`. Schedules full and exact only; --stats prints each
+    /// rank's memory and bytes sent (docs/DISTRIBUTED.md).
+    #[arg(long)]
+    distributed: bool,
+    /// Sort-first: render N frames orbiting the view about its target (frame 0 is the view itself); -o NAME.png
+    /// becomes NAME-0000.png, NAME-0001.png, ... Under mpirun each rank loads the whole tree and renders every
+    /// N-th frame, writing its own files; rank 0 shows the progress.
+    #[arg(long, value_name = "N")]
+    orbit: Option<u32>,
 }
 
 /// Surfel shapes of `render --gpu`.
@@ -319,6 +340,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Trace(a) => trace_cmd::run(&a),
         Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
         Command::Csg(a) => csg_cmd::run(&a),
+        Command::Partition(a) => dist_cmd::partition(&a),
     }
 }
 
@@ -326,6 +348,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // Another MPI rank reports this failure (`dist_cmd`).
+        Err(e) if e.0.is_empty() => ExitCode::FAILURE,
         Err(e) => {
             eprintln!("octree: error: {e}");
             ExitCode::FAILURE

@@ -139,6 +139,9 @@ fn check_flags(a: &RenderArgs) -> Result<(), CliError> {
 }
 
 pub fn run(a: &RenderArgs) -> Result<(), CliError> {
+    if a.distributed || a.orbit.is_some() {
+        return crate::dist_cmd::render_dist(a);
+    }
     check_flags(a)?;
     if a.lod < 0.0 || !a.lod.is_finite() {
         return Err(CliError(format!("--lod {}: must be finite and >= 0", a.lod)));

@@ -38,6 +38,23 @@ impl Mpi {
     }
 }
 
+/// A buffer holding `bytes` whose pointer is a real allocation even when
+/// empty: the dangling pointer of an empty `Vec<u8>` is `0x1`, which is
+/// OpenMPI's `MPI_IN_PLACE`, and an empty send or receive buffer at that
+/// address is read as "in place" (`MPI_ERR_ARG`).
+fn owned(bytes: &[u8]) -> Vec<u8> {
+    let mut v = Vec::with_capacity(bytes.len().max(1));
+    v.extend_from_slice(bytes);
+    v
+}
+
+/// `n` zero bytes, allocated even when `n == 0` (see [`owned`]).
+fn zeroed(n: usize) -> Vec<u8> {
+    let mut v = Vec::with_capacity(n.max(1));
+    v.resize(n, 0);
+    v
+}
+
 fn count(n: usize) -> Count {
     Count::try_from(n).expect("a buffer under 2^31 bytes (module docs)")
 }
@@ -78,10 +95,11 @@ impl Comm for Mpi {
         self.world.all_gather_into(&count(mine.len()), &mut counts[..]);
         let d = displs(&counts);
         let total: usize = counts.iter().map(|&c| c as usize).sum();
-        let mut buf = vec![0u8; total];
+        let mut buf = zeroed(total);
+        let mine = owned(mine);
         {
             let mut part = PartitionMut::new(&mut buf[..], &counts[..], &d[..]);
-            self.world.all_gather_varcount_into(mine, &mut part);
+            self.world.all_gather_varcount_into(&mine[..], &mut part);
         }
         split(&buf, &counts)
     }
@@ -92,11 +110,11 @@ impl Comm for Mpi {
         let send_counts: Vec<Count> = out.iter().map(|b| count(b.len())).collect();
         let mut recv_counts = vec![0 as Count; n];
         self.world.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
-        let send: Vec<u8> = out.concat();
+        let send = owned(&out.concat());
         let sd = displs(&send_counts);
         let rd = displs(&recv_counts);
         let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
-        let mut buf = vec![0u8; total];
+        let mut buf = zeroed(total);
         {
             let s = Partition::new(&send[..], &send_counts[..], &sd[..]);
             let mut r = PartitionMut::new(&mut buf[..], &recv_counts[..], &rd[..]);
@@ -113,15 +131,16 @@ impl Comm for Mpi {
             root.gather_into_root(&c, &mut counts[..]);
             let d = displs(&counts);
             let total: usize = counts.iter().map(|&c| c as usize).sum();
-            let mut buf = vec![0u8; total];
+            let mut buf = zeroed(total);
+            let mine = owned(mine);
             {
                 let mut part = PartitionMut::new(&mut buf[..], &counts[..], &d[..]);
-                root.gather_varcount_into_root(mine, &mut part);
+                root.gather_varcount_into_root(&mine[..], &mut part);
             }
             Some(split(&buf, &counts))
         } else {
             root.gather_into(&c);
-            root.gather_varcount_into(mine);
+            root.gather_varcount_into(&owned(mine)[..]);
             None
         }
     }
