@@ -5,8 +5,10 @@
 //! process otherwise (`docs/DISTRIBUTED.md`).
 //!
 //! Every rank runs this; only rank 0 writes the composite and prints, and a
-//! failure on any rank is one message on rank 0 naming the rank (the other
-//! ranks exit non-zero quietly: an empty `CliError`).
+//! failure on any rank is one message on rank 0 naming the rank: rank 0
+//! prints it, then every rank passes one more collective (so that no rank
+//! exits, and has the launcher abort the job, before rank 0 has printed)
+//! and exits non-zero quietly (an empty `CliError`).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -42,6 +44,16 @@ pub struct PartitionArgs {
 
 fn dist(e: DistError) -> CliError {
     CliError(e.to_string())
+}
+
+/// An error every rank agreed on: printed by rank 0, then a last
+/// collective, then a quiet exit (module docs).
+fn fail(comm: &dyn Comm, e: DistError) -> CliError {
+    if comm.rank() == 0 {
+        eprintln!("octree: error: {e}");
+    }
+    comm.all_gather(&[]);
+    CliError(String::new())
 }
 
 /// `octree partition`.
@@ -210,11 +222,8 @@ pub fn render_dist(a: &RenderArgs) -> Result<(), CliError> {
             .map_err(|e| DistError::new(format!("--width/--height: {e}")))?;
         Ok((camera, shading))
     };
-    let d = match render_distributed(comm.as_ref(), input, &view, schedule.as_ref(), &opts, pre) {
-        Ok(d) => d,
-        Err(e) if root => return Err(dist(e)),
-        Err(_) => return Err(CliError(String::new())),
-    };
+    let d = render_distributed(comm.as_ref(), input, &view, schedule.as_ref(), &opts, pre)
+        .map_err(|e| fail(comm.as_ref(), e))?;
     let (Some(frame), Some(outputs)) = (d.frame, outputs) else {
         return Ok(());
     };
@@ -315,9 +324,7 @@ fn frames(a: &RenderArgs) -> Result<(), CliError> {
     }
     let comm = comm()?;
     let (rank, size) = (comm.rank(), comm.size());
-    let quiet = |e: DistError| {
-        if rank == 0 { dist(e) } else { CliError(String::new()) }
-    };
+    let quiet = |e: DistError| fail(comm.as_ref(), e);
     let mine: Vec<usize> = (rank..n).step_by(size).collect();
     let paths: Vec<PathBuf> = mine.iter().map(|&i| frame_path(&a.output, i, n)).collect();
     let threads = resolve_threads(a.threads);

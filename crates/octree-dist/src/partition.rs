@@ -267,12 +267,13 @@ pub fn write(tree: &Tree, source: &str, dir: &Path, parts: u32) -> Result<Manife
     Ok(manifest)
 }
 
-/// The manifest path of a partition folder (or of the manifest itself).
+/// The manifest path of a partition folder (or of the manifest itself: a
+/// `.json` file that is not a folder).
 pub fn manifest_path(input: &Path) -> PathBuf {
-    if input.is_dir() {
-        input.join(MANIFEST)
-    } else {
+    if input.extension().is_some_and(|e| e == "json") && !input.is_dir() {
         input.to_path_buf()
+    } else {
+        input.join(MANIFEST)
     }
 }
 
