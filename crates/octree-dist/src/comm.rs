@@ -21,10 +21,12 @@ pub trait Comm {
     fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>>;
     /// Send `out[j]` to rank `j` (`out.len() == size()`); returns what each
     /// rank sent to this one, in rank order.
-    fn all_to_all(&self, out: &[Vec<u8>]) -> Vec<Vec<u8>>;
+    /// (Buffers are taken by value so that one process hands them back
+    /// without a copy.)
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>>;
     /// Every rank's `mine` on rank 0 (`Some`, in rank order); `None` on the
     /// others.
-    fn gather(&self, mine: &[u8]) -> Option<Vec<Vec<u8>>>;
+    fn gather(&self, mine: Vec<u8>) -> Option<Vec<Vec<u8>>>;
 }
 
 /// One process: rank 0 of 1.
@@ -41,11 +43,11 @@ impl Comm for Solo {
     fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>> {
         vec![mine.to_vec()]
     }
-    fn all_to_all(&self, out: &[Vec<u8>]) -> Vec<Vec<u8>> {
-        out.to_vec()
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        out
     }
-    fn gather(&self, mine: &[u8]) -> Option<Vec<Vec<u8>>> {
-        Some(vec![mine.to_vec()])
+    fn gather(&self, mine: Vec<u8>) -> Option<Vec<Vec<u8>>> {
+        Some(vec![mine])
     }
 }
 

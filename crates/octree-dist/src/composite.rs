@@ -74,15 +74,17 @@ impl Fragment {
         CellBox::from_cell(o.map(|c| c >> shift), d)
     }
 
-    /// Append the wire form to `out`.
-    pub fn encode(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.rgb);
-        out.extend_from_slice(&self.leaf.to_le_bytes());
-        for c in self.origin {
-            out.extend_from_slice(&c.to_le_bytes());
+    /// The wire form.
+    pub fn to_bytes(&self) -> [u8; FRAGMENT_BYTES] {
+        let mut b = [0u8; FRAGMENT_BYTES];
+        b[0..3].copy_from_slice(&self.rgb);
+        b[3..7].copy_from_slice(&self.leaf.to_le_bytes());
+        for (k, c) in self.origin.iter().enumerate() {
+            b[7 + 2 * k..9 + 2 * k].copy_from_slice(&c.to_le_bytes());
         }
-        out.push(self.cell_depth);
-        out.extend_from_slice(&self.depth.to_le_bytes());
+        b[13] = self.cell_depth;
+        b[14..18].copy_from_slice(&self.depth.to_le_bytes());
+        b
     }
 
     /// A fragment from its wire form (`FRAGMENT_BYTES` bytes).
@@ -100,9 +102,9 @@ impl Fragment {
 
 /// Fragments to bytes.
 pub fn encode_all(frags: &[Fragment]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(frags.len() * FRAGMENT_BYTES);
-    for f in frags {
-        f.encode(&mut out);
+    let mut out = vec![0u8; frags.len() * FRAGMENT_BYTES];
+    for (f, b) in frags.iter().zip(out.chunks_exact_mut(FRAGMENT_BYTES)) {
+        b.copy_from_slice(&f.to_bytes());
     }
     out
 }
@@ -211,9 +213,7 @@ mod tests {
             cell_depth: 14,
             depth: 12.5,
         };
-        let mut b = Vec::new();
-        f.encode(&mut b);
-        assert_eq!(b.len(), FRAGMENT_BYTES);
+        let b = f.to_bytes();
         assert_eq!(Fragment::decode(&b), f);
         let m = Fragment::miss([9, 9, 9]);
         assert_eq!(decode_all(&encode_all(&[f, m])).unwrap(), vec![f, m]);

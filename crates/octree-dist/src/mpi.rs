@@ -48,6 +48,12 @@ fn owned(bytes: &[u8]) -> Vec<u8> {
     v
 }
 
+/// `v` itself, or an allocated empty buffer for an unallocated one (see
+/// [`owned`]).
+fn allocated(v: Vec<u8>) -> Vec<u8> {
+    if v.capacity() == 0 { Vec::with_capacity(1) } else { v }
+}
+
 /// `n` zero bytes, allocated even when `n == 0` (see [`owned`]).
 fn zeroed(n: usize) -> Vec<u8> {
     let mut v = Vec::with_capacity(n.max(1));
@@ -104,13 +110,13 @@ impl Comm for Mpi {
         split(&buf, &counts)
     }
 
-    fn all_to_all(&self, out: &[Vec<u8>]) -> Vec<Vec<u8>> {
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
         let n = self.size();
         assert_eq!(out.len(), n, "one buffer per rank");
         let send_counts: Vec<Count> = out.iter().map(|b| count(b.len())).collect();
         let mut recv_counts = vec![0 as Count; n];
         self.world.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
-        let send = owned(&out.concat());
+        let send = allocated(out.concat());
         let sd = displs(&send_counts);
         let rd = displs(&recv_counts);
         let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
@@ -123,7 +129,7 @@ impl Comm for Mpi {
         split(&buf, &recv_counts)
     }
 
-    fn gather(&self, mine: &[u8]) -> Option<Vec<Vec<u8>>> {
+    fn gather(&self, mine: Vec<u8>) -> Option<Vec<Vec<u8>>> {
         let root = self.world.process_at_rank(0);
         let c = count(mine.len());
         if self.rank() == 0 {
@@ -132,7 +138,7 @@ impl Comm for Mpi {
             let d = displs(&counts);
             let total: usize = counts.iter().map(|&c| c as usize).sum();
             let mut buf = zeroed(total);
-            let mine = owned(mine);
+            let mine = allocated(mine);
             {
                 let mut part = PartitionMut::new(&mut buf[..], &counts[..], &d[..]);
                 root.gather_varcount_into_root(&mine[..], &mut part);
@@ -140,7 +146,7 @@ impl Comm for Mpi {
             Some(split(&buf, &counts))
         } else {
             root.gather_into(&c);
-            root.gather_varcount_into(&owned(mine)[..]);
+            root.gather_varcount_into(&allocated(mine)[..]);
             None
         }
     }

@@ -35,7 +35,7 @@ pub const FORMAT: &str = "octant-partition";
 /// The manifest version this crate writes and reads.
 pub const VERSION: u32 = 1;
 /// The split depth is the first with at least this many units per part.
-pub const UNITS_PER_PART: u64 = 8;
+pub const UNITS_PER_PART: u64 = 64;
 /// The most parts a partition may have.
 pub const MAX_PARTS: u32 = 4096;
 

@@ -242,19 +242,20 @@ pub fn render_distributed(
             _ => Vec::new(),
         })
         .collect();
+    // Only the size is needed from here on.
+    let layer = layer.map(|(l, w, h)| (l.len(), w, h));
     report.bytes_sent = out
         .iter()
         .enumerate()
         .filter(|&(j, _)| j != rank)
         .map(|(_, b)| b.len() as u64)
         .sum();
-    let received = comm.all_to_all(&out);
-    drop(out);
+    let received = comm.all_to_all(out);
     let merged = (|| -> Result<Vec<u8>, DistError> {
-        let (Some((l, _, _)), Some((camera, shading))) = (&layer, &view) else {
+        let (Some((pixels, _, _)), Some((camera, shading))) = (&layer, &view) else {
             return Ok(Vec::new());
         };
-        let mine = chunk(l.len(), active, rank);
+        let mine = chunk(*pixels, active, rank);
         let rays = Rays::new(&parts[0].tree, camera, shading);
         let mut acc: Option<Vec<Fragment>> = None;
         for (r, bytes) in received.iter().enumerate().take(active) {
@@ -279,12 +280,12 @@ pub fn render_distributed(
         report.bytes_sent += merged.len() as u64;
     }
     // 4. Rank 0 assembles the frame.
-    let chunks = comm.gather(&merged);
+    let chunks = comm.gather(merged);
     report.composite_seconds = comp_start.elapsed().as_secs_f64();
     let frame_seconds = start.elapsed().as_secs_f64();
     report.peak_rss_bytes = peak_rss_bytes();
     let text = serde_json::to_vec(&report).expect("a report serialises");
-    let reports = comm.gather(&text);
+    let reports = comm.gather(text);
     let (frame, ranks) = match (chunks, reports, &layer) {
         (Some(chunks), Some(reports), Some((_, w, h))) => {
             let mut frags = Vec::with_capacity(*w as usize * *h as usize);

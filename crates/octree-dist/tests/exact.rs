@@ -46,12 +46,12 @@ impl Comm for Threads {
             .map(|mut v| v.remove(0))
             .collect()
     }
-    fn all_to_all(&self, out: &[Vec<u8>]) -> Vec<Vec<u8>> {
-        let all = self.exchange(out.to_vec());
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        let all = self.exchange(out);
         all.into_iter().map(|from| from[self.rank].clone()).collect()
     }
-    fn gather(&self, mine: &[u8]) -> Option<Vec<Vec<u8>>> {
-        let all = self.all_gather(mine);
+    fn gather(&self, mine: Vec<u8>) -> Option<Vec<Vec<u8>>> {
+        let all = self.all_gather(&mine);
         (self.rank == 0).then_some(all)
     }
 }
