@@ -83,10 +83,10 @@ pub fn partition(a: &PartitionArgs) -> Result<(), CliError> {
     }
     let leaves = m.parts.iter().map(|p| p.leaves);
     let (lo, hi) = (leaves.clone().min().unwrap_or(0), leaves.max().unwrap_or(0));
-    let bytes: u64 = m.parts.iter().map(|p| p.tree_bytes + 4 * p.leaves).sum();
+    let bytes: u64 = m.parts.iter().map(|p| p.tree_bytes).sum();
     writeln!(
         out,
-        "{}: {} leaves in {} parts of {lo}..{hi} leaves, cut at depth {} ({:.1} MB on disk, {:.3} s) -> {}",
+        "{}: {} leaves in {} parts of {lo}..{hi} leaves, cut at depth {} ({:.2} MB of part trees, {:.3} s) -> {}",
         a.tree.display(),
         m.leaves,
         m.parts.len(),

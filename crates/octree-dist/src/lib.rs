@@ -38,5 +38,5 @@ pub use comm::{Comm, Solo, agree, peak_rss_bytes};
 pub use composite::{FRAGMENT_BYTES, Fragment};
 pub use error::DistError;
 pub use frames::{orbit, spread};
-pub use partition::{MANIFEST, Manifest, Part, PartEntry, load_part, read_manifest};
+pub use partition::{LeafMap, MANIFEST, Manifest, Part, PartEntry, load_part, read_manifest};
 pub use render::{Composite, Distributed, RankReport, render_distributed, render_part};

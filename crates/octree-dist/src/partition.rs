@@ -14,8 +14,8 @@
 //!
 //! Each part is a complete `.oct` tree (`Tree::retain_leaves`: the same
 //! frame, depth and form, only its units' leaves, the nodes above them kept)
-//! plus a leaf map, one little-endian `u32` per leaf of the part: its index
-//! in the whole tree. A rank reads the manifest and its own part files, never
+//! plus a leaf map: for each leaf of the part its index in the whole tree,
+//! stored as runs of consecutive indices. A rank reads the manifest and its own part files, never
 //! the whole tree.
 //!
 //! Not here: rendering or compositing (`render`, `composite`), any transport.
@@ -79,6 +79,102 @@ pub struct PartEntry {
     pub units: u64,
 }
 
+/// A part's leaf map: for each leaf of the part, in its leaf order, its
+/// index in the whole tree, held as runs of consecutive indices. Leaves are
+/// numbered depth by depth (by parent in breadth-first order), which is
+/// Morton order within a depth, and a part is a Morton interval of space, so
+/// a part's leaves are at most one run per depth: a few runs for any tree.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LeafMap {
+    /// (first whole-tree index, count), strictly increasing, disjoint.
+    runs: Vec<(u32, u32)>,
+    /// Part leaves before each run.
+    before: Vec<u32>,
+}
+
+impl LeafMap {
+    /// The map of strictly increasing whole-tree `indices`.
+    pub fn from_indices(indices: &[u32]) -> LeafMap {
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        for &i in indices {
+            match runs.last_mut() {
+                Some((first, n)) if *first + *n == i => *n += 1,
+                _ => runs.push((i, 1)),
+            }
+        }
+        LeafMap::from_runs(runs)
+    }
+
+    fn from_runs(runs: Vec<(u32, u32)>) -> LeafMap {
+        let before = runs
+            .iter()
+            .scan(0u32, |acc, &(_, n)| {
+                let b = *acc;
+                *acc += n;
+                Some(b)
+            })
+            .collect();
+        LeafMap { runs, before }
+    }
+
+    /// Runs of consecutive indices.
+    pub fn runs(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// The whole-tree index of part leaf `leaf` (which must exist).
+    pub fn global(&self, leaf: u32) -> u32 {
+        let r = self.before.partition_point(|&b| b <= leaf) - 1;
+        self.runs[r].0 + (leaf - self.before[r])
+    }
+
+    /// The file form: run count `R` (u32), then `R` pairs (first, count) of
+    /// u32, little-endian.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut b = Vec::with_capacity(4 + 8 * self.runs.len());
+        b.extend_from_slice(&(self.runs.len() as u32).to_le_bytes());
+        for (first, n) in &self.runs {
+            b.extend_from_slice(&first.to_le_bytes());
+            b.extend_from_slice(&n.to_le_bytes());
+        }
+        b
+    }
+
+    /// The map from its file form, checked: the length agrees with the run
+    /// count, runs are non-empty, increasing and disjoint, they hold `leaves`
+    /// leaves and end within `total`.
+    ///
+    /// # Errors
+    /// What is wrong, in words.
+    pub fn from_bytes(b: &[u8], leaves: u64, total: u64) -> Result<LeafMap, String> {
+        let u32_at = |i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        if b.len() < 4 {
+            return Err(format!("{} bytes, shorter than the run count", b.len()));
+        }
+        let r = u32_at(0) as u64;
+        if b.len() as u64 != 4 + 8 * r {
+            return Err(format!("{} bytes for {r} runs (needs {})", b.len(), 4 + 8 * r));
+        }
+        let mut runs = Vec::with_capacity(r as usize);
+        let (mut end, mut sum) = (0u64, 0u64);
+        for k in 0..r as usize {
+            let (first, n) = (u32_at(4 + 8 * k), u32_at(8 + 8 * k));
+            if n == 0 || (k > 0 && (first as u64) < end) || first as u64 + n as u64 > total {
+                return Err(format!(
+                    "run {k} ({first}, {n}) is empty, out of order or past the tree's leaves"
+                ));
+            }
+            end = first as u64 + n as u64;
+            sum += n as u64;
+            runs.push((first, n));
+        }
+        if sum != leaves {
+            return Err(format!("the runs hold {sum} leaves"));
+        }
+        Ok(LeafMap::from_runs(runs))
+    }
+}
+
 /// One part, loaded.
 #[derive(Clone, Debug)]
 pub struct Part {
@@ -87,7 +183,7 @@ pub struct Part {
     /// Its tree (the whole tree's frame, depth and form).
     pub tree: Tree,
     /// Index in the whole tree of each of its leaves.
-    pub leaf_map: Vec<u32>,
+    pub leaf_map: LeafMap,
     /// Bytes read from disk for it.
     pub bytes_read: u64,
 }
@@ -239,7 +335,7 @@ pub fn write(tree: &Tree, source: &str, dir: &Path, parts: u32) -> Result<Manife
         let (tree_name, map_name) = part_names(p as usize);
         let tree_path = dir.join(&tree_name);
         let tree_bytes = part.save(&tree_path).map_err(|e| DistError::new(e.to_string()))?;
-        let bytes: Vec<u8> = map.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let bytes = LeafMap::from_indices(&map).to_bytes();
         let map_path = dir.join(&map_name);
         write_file(&map_path, &bytes)?;
         entries.push(PartEntry {
@@ -392,14 +488,6 @@ pub fn load_part(input: &Path, m: &Manifest, index: usize) -> Result<Part, DistE
     let map_path = dir.join(&e.map);
     let raw = std::fs::read(&map_path).map_err(|err| io_err(&map_path, "read the leaf map", err))?;
     let shown = map_path.display();
-    if raw.len() as u64 != 4 * e.leaves {
-        return Err(DistError::new(format!(
-            "{shown}: {} bytes, but parts[{index}].leaves = {} needs {}",
-            raw.len(),
-            e.leaves,
-            4 * e.leaves
-        )));
-    }
     if crc32(&raw) != e.map_crc32 {
         return Err(DistError::new(format!(
             "{shown}: CRC-32 {:#010x} does not match parts[{index}].map_crc32 {:#010x}",
@@ -407,18 +495,12 @@ pub fn load_part(input: &Path, m: &Manifest, index: usize) -> Result<Part, DistE
             e.map_crc32
         )));
     }
-    let leaf_map: Vec<u32> = raw
-        .chunks_exact(4)
-        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    if let Some(i) =
-        (0..leaf_map.len()).find(|&i| leaf_map[i] as u64 >= m.leaves || (i > 0 && leaf_map[i] <= leaf_map[i - 1]))
-    {
-        return Err(DistError::new(format!(
-            "{shown}: entry {i} ({}) is out of order or past the tree's {} leaves",
-            leaf_map[i], m.leaves
-        )));
-    }
+    let leaf_map = LeafMap::from_bytes(&raw, e.leaves, m.leaves).map_err(|why| {
+        DistError::new(format!(
+            "{shown}: {why} (parts[{index}].leaves = {}, the tree has {})",
+            e.leaves, m.leaves
+        ))
+    })?;
     Ok(Part {
         index,
         tree,
@@ -454,6 +536,24 @@ mod tests {
         // A depth-1 cell's corner sorts after every voxel of the cell before it.
         let half = CellBox::from_cell([0, 0, 1], 1).unwrap();
         assert!(morton(half) > morton(c([8191, 8191, 8191])));
+    }
+
+    #[test]
+    fn leaf_maps_are_runs_and_checked() {
+        let m = LeafMap::from_indices(&[3, 4, 5, 9, 10, 20]);
+        assert_eq!(m.runs(), 3);
+        let got: Vec<u32> = (0..6).map(|i| m.global(i)).collect();
+        assert_eq!(got, vec![3, 4, 5, 9, 10, 20]);
+        let b = m.to_bytes();
+        assert_eq!(LeafMap::from_bytes(&b, 6, 21).unwrap(), m);
+        assert!(LeafMap::from_bytes(&b, 7, 21).unwrap_err().contains("hold 6"));
+        assert!(LeafMap::from_bytes(&b, 6, 20).unwrap_err().contains("run 2"));
+        assert!(LeafMap::from_bytes(&b[..b.len() - 1], 6, 21).is_err());
+        assert!(LeafMap::from_bytes(&[], 0, 0).is_err());
+        // Overlapping runs.
+        let bad = LeafMap::from_runs(vec![(3, 3), (4, 1)]).to_bytes();
+        assert!(LeafMap::from_bytes(&bad, 4, 21).unwrap_err().contains("run 1"));
+        assert_eq!(LeafMap::from_indices(&[]).to_bytes(), vec![0, 0, 0, 0]);
     }
 
     #[test]

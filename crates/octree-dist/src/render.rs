@@ -66,7 +66,7 @@ pub fn render_part(
                     let (origin, cell_depth) = cells[leaf as usize];
                     Fragment {
                         rgb,
-                        leaf: part.leaf_map[leaf as usize],
+                        leaf: part.leaf_map.global(leaf),
                         origin,
                         cell_depth,
                         depth: depth[i],

@@ -203,6 +203,13 @@ fn parts_hold_about_equal_leaves_and_whole_subtrees() {
         );
         let part = partition::load_part(&dir, &m, i).unwrap();
         assert_eq!(part.tree.n_leaves() as u64, p.leaves);
+        // Leaves are numbered depth by depth, in Morton order within a
+        // depth, and a part is a Morton interval: one run per depth at most.
+        assert!(
+            part.leaf_map.runs() <= tree.depth() as usize + 1,
+            "part {i}: {} runs",
+            part.leaf_map.runs()
+        );
     }
     // No unit is split: every depth-k ancestor of a part's leaves is in that part only.
     let k = m.split_depth;
