@@ -1,7 +1,7 @@
 //! # octree-cli
 //!
 //! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
-//! `trace`, `export-leaves` and `csg`. `trace` and `export-leaves` print the
+//! `trace`, `export-leaves`, `csg` and `partition`. `trace` and `export-leaves` print the
 //! line formats that black-box exactness checks rely on; they must not
 //! change.
 //!
