@@ -51,11 +51,21 @@ pub fn render_part(
         ..*opts
     };
     let frame = render(&part.tree, camera, shading, schedule, &opts)?;
-    let mut cells = vec![([0u16; 3], 0u8); part.tree.n_leaves() as usize];
-    part.tree.for_each_leaf(|cell, _, leaf| {
-        cells[leaf as usize] = (cell.origin().map(|c| c as u16), cell.depth());
-    });
     let ids = frame.ids.as_ref().expect("asked for ids");
+    // The cells of the leaves hit, found in one walk of the leaves (which
+    // come in leaf order): memory per leaf hit, not per leaf of the part.
+    let mut hit: Vec<u32> = ids.iter().copied().filter(|&l| l != octree_render::MISS).collect();
+    hit.sort_unstable();
+    hit.dedup();
+    let mut cells = vec![([0u16; 3], 0u8); hit.len()];
+    let mut next = 0;
+    part.tree.for_each_leaf(|cell, _, leaf| {
+        if next < hit.len() && hit[next] == leaf {
+            cells[next] = (cell.origin().map(|c| c as u16), cell.depth());
+            next += 1;
+        }
+    });
+    let cell_of = |leaf: u32| cells[hit.binary_search(&leaf).expect("a hit leaf is a leaf of the part")];
     let depth = frame.depth.as_ref().expect("asked for depth");
     let frags = (0..ids.len())
         .map(|i| {
@@ -63,7 +73,7 @@ pub fn render_part(
             match ids[i] {
                 octree_render::MISS => Fragment::miss(rgb),
                 leaf => {
-                    let (origin, cell_depth) = cells[leaf as usize];
+                    let (origin, cell_depth) = cell_of(leaf);
                     Fragment {
                         rgb,
                         leaf: part.leaf_map.global(leaf),
