@@ -170,6 +170,68 @@ impl<'a> Rays<'a> {
     }
 }
 
+/// Bytes of a hit on the wire in sparse form: its pixel's offset in the
+/// chunk (`u32`) and the fragment.
+pub const HIT_BYTES: usize = 4 + FRAGMENT_BYTES;
+
+/// The hits of `frags` (a chunk), each with its offset in the chunk: what a
+/// rank sends, as misses never win a merge.
+pub fn encode_hits(frags: &[Fragment]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for (i, f) in frags.iter().enumerate().filter(|(_, f)| f.is_hit()) {
+        out.extend_from_slice(&(i as u32).to_le_bytes());
+        out.extend_from_slice(&f.to_bytes());
+    }
+    out
+}
+
+/// The hits of [`encode_hits`] for a chunk of `len` pixels.
+///
+/// # Errors
+/// A length that is not whole hits, an offset out of order or past the
+/// chunk, a "hit" without a leaf (a transport fault).
+pub fn decode_hits(bytes: &[u8], len: usize) -> Result<Vec<(usize, Fragment)>, DistError> {
+    let fault = |why: String| Err(DistError::new(format!("compositing: {why}")));
+    if !bytes.len().is_multiple_of(HIT_BYTES) {
+        return fault(format!(
+            "{} bytes received, not whole {HIT_BYTES}-byte hits",
+            bytes.len()
+        ));
+    }
+    let mut out = Vec::with_capacity(bytes.len() / HIT_BYTES);
+    for b in bytes.chunks_exact(HIT_BYTES) {
+        let i = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        let f = Fragment::decode(&b[4..]);
+        if i >= len || out.last().is_some_and(|&(j, _)| j >= i) || !f.is_hit() {
+            return fault(format!(
+                "hit at offset {i} of a {len}-pixel chunk is out of order, past it or empty"
+            ));
+        }
+        out.push((i, f));
+    }
+    Ok(out)
+}
+
+/// Merge the sparse `hits` (offsets into `acc`) into `acc`, keeping the first
+/// hit along each ray; `first` is the row-major index of `acc[0]`.
+///
+/// # Errors
+/// As [`merge`].
+pub fn merge_hits(
+    acc: &mut [Fragment],
+    hits: &[(usize, Fragment)],
+    first: usize,
+    rays: &Rays<'_>,
+) -> Result<(), DistError> {
+    for &(i, b) in hits {
+        let a = &mut acc[i];
+        if !a.is_hit() || rays.before(first + i, &b, a)? {
+            *a = b;
+        }
+    }
+    Ok(())
+}
+
 /// Merge `other` into `acc`, pixel by pixel, keeping the first hit along
 /// each ray; `first` is the row-major index of `acc[0]`.
 ///
@@ -218,6 +280,22 @@ mod tests {
         let m = Fragment::miss([9, 9, 9]);
         assert_eq!(decode_all(&encode_all(&[f, m])).unwrap(), vec![f, m]);
         assert!(decode_all(&b[..17]).is_err());
+    }
+
+    #[test]
+    fn only_hits_travel_and_they_are_checked() {
+        let mut hit = Fragment::miss([1, 2, 3]);
+        hit.leaf = 7;
+        let frags = [Fragment::miss([0; 3]), hit, Fragment::miss([0; 3]), hit];
+        let b = encode_hits(&frags);
+        assert_eq!(b.len(), 2 * HIT_BYTES);
+        assert_eq!(decode_hits(&b, 4).unwrap(), vec![(1, hit), (3, hit)]);
+        assert!(decode_hits(&b, 3).is_err(), "offset past the chunk");
+        assert!(decode_hits(&b[..HIT_BYTES + 1], 4).is_err(), "not whole hits");
+        let mut swapped = b[HIT_BYTES..].to_vec();
+        swapped.extend_from_slice(&b[..HIT_BYTES]);
+        assert!(decode_hits(&swapped, 4).is_err(), "out of order");
+        assert!(encode_hits(&[Fragment::miss([9; 3])]).is_empty());
     }
 
     #[test]

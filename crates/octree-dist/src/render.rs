@@ -9,13 +9,17 @@
 //! 2. each rank renders its parts (`render_part`) and merges them into one
 //!    layer of [`Fragment`]s;
 //! 3. the `A = min(ranks, parts)` active ranks each own a chunk of rows of
-//!    the image (`composite::chunk`); every active rank sends each owner its
-//!    layer's chunk (one `all_to_all`: direct send), and the owner merges the
-//!    chunks it receives in rank order (`composite::merge`);
-//! 4. rank 0 gathers the merged chunks (`gather`) and the ranks' reports.
+//!    the image (`composite::chunk`); every active rank sends each other
+//!    owner the *hits* of its layer in that owner's chunk (one `all_to_all`:
+//!    direct send, sparse), and the owner merges them into its own layer's
+//!    chunk (`composite::merge_hits`; misses never win, so the owner's own
+//!    misses carry the background);
+//! 4. rank 0 gathers the hits of the merged chunks (`gather`) and lays them
+//!    over its own layer, then gathers the ranks' reports.
 //!
-//! Bytes sent by an active rank: `(A - 1) / A` of its layer in step 3 and
-//! its merged chunk in step 4, 18 bytes per pixel each (`FRAGMENT_BYTES`).
+//! Bytes sent by an active rank: 22 bytes (`composite::HIT_BYTES`) per pixel
+//! its parts hit outside its own chunk, and 22 per hit pixel of its merged
+//! chunk (to rank 0, which sends none).
 //!
 //! Not here: reading flags or writing files (the CLI), the transport
 //! (`comm`).
@@ -28,7 +32,7 @@ use octree_render::{Camera, FrameStats, RenderOptions, Schedule, Shading, render
 use serde::{Deserialize, Serialize};
 
 use crate::comm::{Comm, agree, peak_rss_bytes};
-use crate::composite::{Fragment, Rays, chunk, decode_all, encode_all, merge};
+use crate::composite::{Fragment, Rays, chunk, decode_hits, encode_hits, merge, merge_hits};
 use crate::error::DistError;
 use crate::partition::{Manifest, Part, load_part, parts_of_rank, read_manifest};
 
@@ -107,7 +111,8 @@ pub struct Composite {
 }
 
 impl Composite {
-    fn from_fragments(width: u32, height: u32, frags: &[Fragment]) -> Composite {
+    /// The frame of one layer.
+    fn from_layer(width: u32, height: u32, frags: &[Fragment]) -> Composite {
         Composite {
             width,
             height,
@@ -115,6 +120,13 @@ impl Composite {
             ids: frags.iter().map(|f| f.leaf).collect(),
             depth: frags.iter().map(|f| f.depth).collect(),
         }
+    }
+
+    /// Pixel `i` shows `f`.
+    fn put(&mut self, i: usize, f: &Fragment) {
+        self.rgb[3 * i..3 * i + 3].copy_from_slice(&f.rgb);
+        self.ids[i] = f.leaf;
+        self.depth[i] = f.depth;
     }
 }
 
@@ -244,77 +256,74 @@ pub fn render_distributed(
     let layer = agree(comm, layer)?;
     report.render_seconds = start.elapsed().as_secs_f64();
 
-    // 3. Direct send among the active ranks; each owner merges its chunk.
+    // 3. Direct send among the active ranks, hits only: each owner starts
+    // from its own layer's chunk (misses never win, so the background
+    // colours are its own) and merges the hits the others send.
     let comp_start = Instant::now();
     let out: Vec<Vec<u8>> = (0..size)
         .map(|j| match &layer {
-            Some((l, _, _)) if j < active => encode_all(&l[chunk(l.len(), active, j)]),
+            Some((l, _, _)) if j < active && j != rank => encode_hits(&l[chunk(l.len(), active, j)]),
             _ => Vec::new(),
         })
         .collect();
-    // Only the size is needed from here on.
-    let layer = layer.map(|(l, w, h)| (l.len(), w, h));
-    report.bytes_sent = out
-        .iter()
-        .enumerate()
-        .filter(|&(j, _)| j != rank)
-        .map(|(_, b)| b.len() as u64)
-        .sum();
+    report.bytes_sent = out.iter().map(|b| b.len() as u64).sum();
+    let (pixels, size_wh) = match &layer {
+        Some((l, w, h)) => (l.len(), Some((*w, *h))),
+        None => (0, None),
+    };
+    let mine = chunk(pixels, active, rank);
+    // Keep this rank's chunk, and on rank 0 the base of the frame (its own
+    // layer: every pixel the composite misses, it misses too).
+    let (own, base) = match layer {
+        Some((l, w, h)) => {
+            let own = l[mine.clone()].to_vec();
+            let base = (rank == 0).then(|| Composite::from_layer(w, h, &l));
+            (Some(own), base)
+        }
+        None => (None, None),
+    };
     let received = comm.all_to_all(out);
     let merged = (|| -> Result<Vec<u8>, DistError> {
-        let (Some((pixels, _, _)), Some((camera, shading))) = (&layer, &view) else {
+        let (Some(mut acc), Some((camera, shading))) = (own, &view) else {
             return Ok(Vec::new());
         };
-        let mine = chunk(*pixels, active, rank);
         let rays = Rays::new(&parts[0].tree, camera, shading);
-        let mut acc: Option<Vec<Fragment>> = None;
         for (r, bytes) in received.iter().enumerate().take(active) {
-            let frags = decode_all(bytes)?;
-            if frags.len() != mine.len() {
-                return Err(DistError::new(format!(
-                    "compositing: rank {r} sent {} pixels for a chunk of {}",
-                    frags.len(),
-                    mine.len()
-                )));
-            }
-            match &mut acc {
-                None => acc = Some(frags),
-                Some(a) => merge(a, &frags, mine.start, &rays)?,
+            if r != rank {
+                merge_hits(&mut acc, &decode_hits(bytes, mine.len())?, mine.start, &rays)?;
             }
         }
-        Ok(encode_all(&acc.unwrap_or_default()))
+        Ok(encode_hits(&acc))
     })();
     drop(received);
     let merged = agree(comm, merged)?;
     if rank != 0 {
         report.bytes_sent += merged.len() as u64;
     }
-    // 4. Rank 0 assembles the frame.
+    // 4. Rank 0 lays the merged hits over its base.
     let chunks = comm.gather(merged);
+    let frame = match (chunks, base, size_wh) {
+        (Some(chunks), Some(mut frame), Some(_)) => {
+            for (r, bytes) in chunks.iter().enumerate().take(active) {
+                let c = chunk(pixels, active, r);
+                for (i, f) in decode_hits(bytes, c.len())? {
+                    frame.put(c.start + i, &f);
+                }
+            }
+            Some(frame)
+        }
+        _ => None,
+    };
     report.composite_seconds = comp_start.elapsed().as_secs_f64();
     let frame_seconds = start.elapsed().as_secs_f64();
     report.peak_rss_bytes = peak_rss_bytes();
     let text = serde_json::to_vec(&report).expect("a report serialises");
-    let reports = comm.gather(text);
-    let (frame, ranks) = match (chunks, reports, &layer) {
-        (Some(chunks), Some(reports), Some((_, w, h))) => {
-            let mut frags = Vec::with_capacity(*w as usize * *h as usize);
-            for c in &chunks {
-                frags.extend(decode_all(c)?);
-            }
-            if frags.len() != *w as usize * *h as usize {
-                return Err(DistError::new(format!(
-                    "compositing: {} pixels gathered for a {w}x{h} frame",
-                    frags.len()
-                )));
-            }
-            let ranks = reports
-                .iter()
-                .map(|r| serde_json::from_slice(r).map_err(|e| DistError::new(format!("a rank's report: {e}"))))
-                .collect::<Result<Vec<RankReport>, _>>()?;
-            (Some(Composite::from_fragments(*w, *h, &frags)), ranks)
-        }
-        _ => (None, Vec::new()),
+    let ranks = match comm.gather(text) {
+        Some(reports) => reports
+            .iter()
+            .map(|r| serde_json::from_slice(r).map_err(|e| DistError::new(format!("a rank's report: {e}"))))
+            .collect::<Result<Vec<RankReport>, _>>()?,
+        None => Vec::new(),
     };
     Ok(Distributed {
         manifest,
