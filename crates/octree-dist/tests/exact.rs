@@ -151,6 +151,14 @@ fn composite_equals_the_whole_frame_for_every_rank_and_part_count() {
         let f = tree.frame();
         let c = f.to_world([8192.0; 3]);
         let axis = Camera::new([c[0], c[1], c[2] + 40.0], c, [0.0, 1.0, 0.0], 30.0, 64, 48).unwrap();
+        // From inside the root cube (above the floor, among the objects):
+        // rays with a start.
+        let inside = Camera::new([-3.0, 1.0, 3.0], [0.5, 1.0, -0.2], [0.0, 1.0, 0.0], 60.0, 64, 48).unwrap();
+        let e = f.to_integer(inside.eye());
+        assert!(
+            e.iter().all(|c| (0.0..16384.0).contains(c)),
+            "the eye is inside the root cube: {e:?}"
+        );
         for form in [Form::Shell, Form::Volume] {
             let tree = if form == Form::Shell {
                 tree.clone()
@@ -162,7 +170,12 @@ fn composite_equals_the_whole_frame_for_every_rank_and_part_count() {
                 let m = partition::write(&tree, "t.oct", &dir, parts).unwrap();
                 assert_eq!(m.parts.len(), parts as usize);
                 assert_eq!(m.parts.iter().map(|p| p.leaves).sum::<u64>(), tree.n_leaves() as u64);
-                for (cam, label) in [(&cam, "scene"), (&overview, "overview"), (&axis, "axis")] {
+                for (cam, label) in [
+                    (&cam, "scene"),
+                    (&overview, "overview"),
+                    (&axis, "axis"),
+                    (&inside, "inside"),
+                ] {
                     for schedule in ["full", "exact"] {
                         let want = whole(&tree, cam, &sh, schedule_by_name(schedule, None, 0).unwrap().as_ref());
                         assert!(want.stats.hits > 0, "the view sees the tree");
