@@ -29,8 +29,9 @@ use crate::{RenderArgs, ScheduleArg, input, resolve_threads};
 pub struct PartitionArgs {
     /// A built .oct tree.
     pub tree: PathBuf,
-    /// The partition folder to write (created when missing; the files of a partition already there are
-    /// replaced, the manifest partition.json last).
+    /// The partition folder to write (created when missing). Files of an earlier partition there are replaced
+    /// one by one, the manifest partition.json last; parts it had beyond the new count are left, unnamed by the
+    /// new manifest and never read.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Number of parts: the ranks that will render it (1..=4096). Fewer ranks take several parts each,

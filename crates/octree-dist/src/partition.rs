@@ -316,7 +316,8 @@ fn io_err(path: &Path, what: &str, e: std::io::Error) -> DistError {
 /// Write `tree` cut into `parts` parts into the folder `dir` (created when
 /// missing; the files of a previous partition there are replaced, each
 /// atomically, the manifest last, so a reader sees either the old manifest
-/// or the new one with its files). `source` names the tree in the
+/// or the new one with its files; parts of a previous partition beyond
+/// `parts` are left, named by no manifest). `source` names the tree in the
 /// manifest.
 ///
 /// # Errors
