@@ -69,6 +69,8 @@ pub struct PartEntry {
     pub tree: String,
     /// Its length in bytes.
     pub tree_bytes: u64,
+    /// CRC-32 of the whole file.
+    pub tree_crc32: u32,
     /// The leaf map file, relative to the folder.
     pub map: String,
     /// CRC-32 of the leaf map.
@@ -335,13 +337,15 @@ pub fn write(tree: &Tree, source: &str, dir: &Path, parts: u32) -> Result<Manife
         let (part, map) = tree.retain_leaves(|_, _, leaf| part_of[leaf as usize] == p);
         let (tree_name, map_name) = part_names(p as usize);
         let tree_path = dir.join(&tree_name);
-        let tree_bytes = part.save(&tree_path).map_err(|e| DistError::new(e.to_string()))?;
+        let image = part.to_bytes();
+        write_file(&tree_path, &image)?;
         let bytes = LeafMap::from_indices(&map).to_bytes();
         let map_path = dir.join(&map_name);
         write_file(&map_path, &bytes)?;
         entries.push(PartEntry {
             tree: tree_name,
-            tree_bytes,
+            tree_bytes: image.len() as u64,
+            tree_crc32: crc32(&image),
             map: map_name,
             map_crc32: crc32(&bytes),
             leaves: map.len() as u64,
@@ -472,6 +476,13 @@ pub fn load_part(input: &Path, m: &Manifest, index: usize) -> Result<Part, DistE
             "{shown}: {} bytes, but the manifest's parts[{index}].tree_bytes says {}",
             bytes.len(),
             e.tree_bytes
+        )));
+    }
+    if crc32(&bytes) != e.tree_crc32 {
+        return Err(DistError::new(format!(
+            "{shown}: CRC-32 {:#010x} does not match parts[{index}].tree_crc32 {:#010x}",
+            crc32(&bytes),
+            e.tree_crc32
         )));
     }
     let tree = Tree::from_bytes(&bytes).map_err(|err| DistError::new(format!("{shown}: {err}")))?;

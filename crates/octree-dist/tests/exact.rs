@@ -253,6 +253,15 @@ fn a_bad_part_stops_every_rank_naming_the_rank_and_file() {
         assert!(e.message().starts_with("rank 2 of 3: "), "rank {r}: {e}");
         assert!(e.message().contains("part-0002.oct"), "{e}");
     }
+    // The same length with one byte changed: the manifest's CRC.
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x10;
+    std::fs::write(&p, &flipped).unwrap();
+    let e = partition::load_part(&dir, &m, 2).unwrap_err();
+    assert!(e.message().contains("parts[2].tree_crc32"), "{e}");
+    std::fs::write(&p, &bytes).unwrap();
+    assert!(partition::load_part(&dir, &m, 2).is_ok());
     // A manifest field of the wrong type is named.
     let text = std::fs::read_to_string(dir.join(MANIFEST)).unwrap();
     std::fs::write(
