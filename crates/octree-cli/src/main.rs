@@ -1,7 +1,7 @@
 //! # octree-cli
 //!
 //! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
-//! `trace`, `export-leaves`, `csg` and `view` (a window). `trace` and `export-leaves` print the
+//! `trace`, `export-leaves`, `csg`, `partition` and `view` (a window). `trace` and `export-leaves` print the
 //! line formats that black-box exactness checks rely on; they must not
 //! change.
 //!
@@ -15,6 +15,7 @@
 mod camera_args;
 mod cleanup;
 mod csg_cmd;
+mod dist_cmd;
 mod error;
 mod gpu_cmd;
 mod input;
@@ -117,6 +118,14 @@ enum Command {
         status 1."
     )]
     View(view::ViewArgs),
+    /// Split a built tree by subtrees into parts for `render --distributed`.
+    #[command(
+        long_about = "Split a built .oct tree into parts of about equal leaf counts, each a whole set of \
+        subtrees, written as a folder: partition.json (the manifest) and per part an .oct tree and a leaf map \
+        (docs/FORMAT.md section 10). `mpirun -n N octree render DIR --distributed` then has each rank read only \
+        its parts (docs/DISTRIBUTED.md)."
+    )]
+    Partition(dist_cmd::PartitionArgs),
 }
 
 /// Pixel schedules that `--schedule` accepts.
@@ -230,10 +239,19 @@ struct RenderArgs {
     /// square or a disc across the leaf's normal (needs a normal channel).
     #[arg(long, value_enum, value_name = "SHAPE")]
     surfel: Option<SurfelArg>,
+    /// Sort-last across MPI ranks (`mpirun -n N octree render DIR --distributed`): SCENE is a partition folder
+    /// (`octree partition`); each rank reads only its parts, and the frames are composited by nearest hit,
+    /// exactly: the image, --depth-out and --id-out equal `octree render TREE.oct`'s bit for bit. More than one
+    /// rank needs the command built with `--features mpi`. Schedules full and exact only; --stats prints each
+    /// rank's memory and bytes sent (docs/DISTRIBUTED.md).
+    #[arg(long)]
+    distributed: bool,
     /// Turntable: write N frames with the eye turned about the camera's up axis through its target by 360/N
     /// degrees each (frame 0 is the camera itself; positive turns move the eye to its right), as numbered PNGs
     /// beside -o (`-o turn.png` writes turn-000.png, turn-001.png, ...). Shows a progress bar, prints the total
-    /// and per-frame times. Not with --depth-out, --id-out, --verify or --stats.
+    /// and per-frame times. Not with --depth-out, --id-out, --verify or --stats. Under `mpirun -n R` (a build with
+    /// `--features mpi`) the frames are spread over the ranks, each holding the whole tree and writing the frames
+    /// it rendered: the same files as one process.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
     orbit: Option<u32>,
     #[command(flatten)]
@@ -377,6 +395,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::ExportLeaves(a) => tree_cmds::export_leaves(&a),
         Command::Csg(a) => csg_cmd::run(&a),
         Command::View(a) => view::run(&a),
+        Command::Partition(a) => dist_cmd::partition(&a),
     }
 }
 
@@ -385,6 +404,8 @@ fn main() -> ExitCode {
     cleanup::install();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // Another MPI rank reports this failure (`dist_cmd`).
+        Err(e) if e.0.is_empty() => ExitCode::FAILURE,
         Err(e) => {
             eprintln!("octree: error: {e}");
             ExitCode::FAILURE
