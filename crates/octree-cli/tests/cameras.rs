@@ -3,49 +3,12 @@
 //! turntables (`--orbit`).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_octree");
-
-const BOX_SCENE: &str = r#"Scene(
-    source: Box((min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0), colour: (10, 200, 30))),
-    depth: 4,
-    camera: (eye: (2.5, 2.0, 3.0), target: (0.5, 0.5, 0.5), fov_y: 40),
-    image: (width: 64, height: 48),
-)
-"#;
+mod common;
+use common::{BOX_SCENE, fails, ok};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cam-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn octree(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN).args(args).current_dir(dir).output().unwrap()
-}
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = octree(dir, args);
-    assert!(
-        o.status.success(),
-        "octree {args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Run and expect a clean one-line failure (status 1) naming every needle.
-fn fails(dir: &Path, args: &[&str], needles: &[&str]) {
-    let o = octree(dir, args);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "octree {args:?}: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.lines().count(), 1, "one message expected: {err}");
-    for n in needles {
-        assert!(err.contains(n), "octree {args:?}: stderr lacks {n:?}: {err}");
-    }
+    common::temp_dir("cam", name)
 }
 
 fn png(dir: &Path, name: &str) -> Vec<u8> {

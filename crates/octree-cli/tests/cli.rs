@@ -3,62 +3,12 @@
 //! status and message checked; never a panic).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_octree");
+mod common;
+use common::{BOX_SCENE, fails, octree, ok, stderr};
 
-/// A unit box: with the default 1% margin the scene box is [-0.01, 1.01]^3,
-/// so at depth 4 a cell is 1.02 / 16 world units wide.
-const BOX_SCENE: &str = r#"Scene(
-    source: Box((min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0), colour: (10, 200, 30))),
-    depth: 4,
-    camera: (eye: (2.5, 2.0, 3.0), target: (0.5, 0.5, 0.5), fov_y: 40),
-    image: (width: 64, height: 48),
-)
-"#;
-
-/// A fresh directory for one test.
 fn temp_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn octree(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN).args(args).current_dir(dir).output().unwrap()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Run and expect success.
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = octree(dir, args);
-    assert!(o.status.success(), "octree {args:?} failed: {}", stderr(&o));
-    stdout(&o)
-}
-
-/// Run and expect a clean failure whose stderr contains every needle.
-fn fails(dir: &Path, args: &[&str], needles: &[&str]) {
-    let o = octree(dir, args);
-    let err = stderr(&o);
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "octree {args:?}: status {:?}, stderr {err}",
-        o.status
-    );
-    assert!(!err.contains("panicked"), "octree {args:?} panicked: {err}");
-    assert_eq!(err.lines().count(), 1, "one message expected: {err}");
-    for n in needles {
-        assert!(err.contains(n), "octree {args:?}: stderr lacks {n:?}: {err}");
-    }
+    common::temp_dir("cli", name)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

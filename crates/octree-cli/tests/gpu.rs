@@ -4,19 +4,16 @@
 //! is a clear error.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+#[cfg(feature = "gpu")]
+use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_octree");
+mod common;
+#[cfg(feature = "gpu")]
+use common::BIN;
+use common::octree;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("gpu-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn octree(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN).args(args).current_dir(dir).output().unwrap()
+    common::temp_dir("gpu", name)
 }
 
 fn scene() -> String {

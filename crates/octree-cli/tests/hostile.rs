@@ -16,25 +16,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_octree");
-
-const BOX_SCENE: &str = r#"Scene(
-    source: Box((min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0), colour: (10, 200, 30))),
-    depth: 4,
-    camera: (eye: (2.5, 2.0, 3.0), target: (0.5, 0.5, 0.5), fov_y: 40),
-    image: (width: 32, height: 24),
-)
-"#;
+mod common;
+use common::{BIN, BOX_SCENE, check_fails, fails, octree, ok};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("hostile-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn octree(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN).args(args).current_dir(dir).output().unwrap()
+    common::temp_dir("hostile", name)
 }
 
 /// `octree ARGS` under an address-space limit of `kib` KiB.
@@ -48,36 +34,6 @@ fn octree_limited(dir: &Path, kib: u64, args: &[&str]) -> Output {
         .current_dir(dir)
         .output()
         .unwrap()
-}
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let o = octree(dir, args);
-    assert!(
-        o.status.success(),
-        "octree {args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Expect a clean failure (status 1, one line, no panic) naming every needle.
-fn check_fails(o: &Output, args: &[&str], needles: &[&str]) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "octree {args:?}: status {:?}, stderr {err}",
-        o.status
-    );
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.lines().count(), 1, "one message expected: {err}");
-    for n in needles {
-        assert!(err.contains(n), "octree {args:?}: stderr lacks {n:?}: {err}");
-    }
-}
-
-fn fails(dir: &Path, args: &[&str], needles: &[&str]) {
-    check_fails(&octree(dir, args), args, needles);
 }
 
 /// Names in `dir` that look like our temporaries.
@@ -372,8 +328,8 @@ fn outputs_all_or_nothing() {
         ],
     );
     assert!(std::fs::read(d.join("old.png")).unwrap().starts_with(b"\x89PNG"));
-    assert_eq!(std::fs::metadata(d.join("old.raw")).unwrap().len(), 32 * 24 * 4);
-    assert_eq!(std::fs::metadata(d.join("ids.raw")).unwrap().len(), 32 * 24 * 4);
+    assert_eq!(std::fs::metadata(d.join("old.raw")).unwrap().len(), 64 * 48 * 4);
+    assert_eq!(std::fs::metadata(d.join("ids.raw")).unwrap().len(), 64 * 48 * 4);
     assert!(temporaries(&d).is_empty());
     std::fs::remove_dir_all(&d).ok();
 }
