@@ -18,28 +18,7 @@ use crate::schema::CameraDef;
 /// RON, unknown, missing or mistyped fields; `Invalid` naming the field for
 /// a component that is not finite.
 pub fn parse_camera(text: &str, file: &str) -> Result<CameraDef, SceneError> {
-    let syntax = |e: ron::error::SpannedError, field: String| {
-        SceneError::new(SceneErrorKind::Syntax {
-            file: file.to_string(),
-            line: e.position.line,
-            col: e.position.col,
-            field,
-            message: e.code.to_string(),
-        })
-    };
-    let mut de = ron::Deserializer::from_str(text).map_err(|e| syntax(e, ".".into()))?;
-    let res: Result<CameraDef, serde_path_to_error::Error<ron::Error>> = serde_path_to_error::deserialize(&mut de);
-    let def = match res {
-        Ok(def) => {
-            de.end().map_err(|e| syntax(de.span_error(e), ".".into()))?;
-            def
-        }
-        Err(e) => {
-            let field = e.path().to_string();
-            let inner = e.into_inner();
-            return Err(syntax(de.span_error(inner), field));
-        }
-    };
+    let def: CameraDef = crate::parse::parse_ron(text, file, ron::Options::default())?;
     for (name, v) in [("eye", def.eye), ("target", def.target), ("up", def.up)] {
         if v.iter().any(|c| !c.is_finite()) {
             return Err(SceneError::invalid(file, name, format!("{v:?} is not finite")));

@@ -3,6 +3,8 @@
 //!
 //! Not here: checking the values read (`check`).
 
+use serde::de::DeserializeOwned;
+
 use crate::error::{SceneError, SceneErrorKind};
 use crate::schema::SceneDef;
 
@@ -13,6 +15,13 @@ fn ron_options() -> ron::Options {
 }
 
 pub(crate) fn parse_def(text: &str, file: &str) -> Result<SceneDef, SceneError> {
+    parse_ron(text, file, ron_options())
+}
+
+/// Any RON value from `text` with these reader options, each syntax fault a
+/// `Syntax` error naming `file`, line, column and the field's path (the
+/// scene files and the camera blocks share it).
+pub(crate) fn parse_ron<T: DeserializeOwned>(text: &str, file: &str, options: ron::Options) -> Result<T, SceneError> {
     let syntax = |e: ron::error::SpannedError, field: String| {
         SceneError::new(SceneErrorKind::Syntax {
             file: file.to_string(),
@@ -22,12 +31,12 @@ pub(crate) fn parse_def(text: &str, file: &str) -> Result<SceneDef, SceneError> 
             message: e.code.to_string(),
         })
     };
-    let mut de = ron::Deserializer::from_str_with_options(text, ron_options()).map_err(|e| syntax(e, ".".into()))?;
-    let res: Result<SceneDef, serde_path_to_error::Error<ron::Error>> = serde_path_to_error::deserialize(&mut de);
+    let mut de = ron::Deserializer::from_str_with_options(text, options).map_err(|e| syntax(e, ".".into()))?;
+    let res: Result<T, serde_path_to_error::Error<ron::Error>> = serde_path_to_error::deserialize(&mut de);
     match res {
-        Ok(def) => {
+        Ok(v) => {
             de.end().map_err(|e| syntax(de.span_error(e), ".".into()))?;
-            Ok(def)
+            Ok(v)
         }
         Err(e) => {
             let field = e.path().to_string();
