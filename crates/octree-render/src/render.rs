@@ -181,6 +181,15 @@ pub fn render(
     render_with_progress(tree, camera, shading, schedule, opts, &|_| {})
 }
 
+/// An optional frame buffer cut into bands of `band` pixels (`bands` of
+/// them; all `None` without the buffer), for the parallel gather.
+fn bands_of<T>(v: Option<&mut Vec<T>>, band: usize, bands: usize) -> Vec<Option<&mut [T]>> {
+    match v {
+        Some(v) => v.chunks_mut(band).map(Some).collect(),
+        None => (0..bands).map(|_| None).collect(),
+    }
+}
+
 /// As [`render`], calling `progress` (from worker threads) as tiles finish.
 ///
 /// # Errors
@@ -223,25 +232,48 @@ pub fn render_with_progress(
     let mut depth = opts.want_depth.then(|| vec![f32::INFINITY; n]);
     let mut ids = opts.want_ids.then(|| vec![crate::MISS; n]);
     let mut how = vec![Provenance::NotWritten; n];
+    // The tiles' pixels into the frame, one band of tile rows per task (the
+    // grid is row-major; every band but the last is one tile high), whole
+    // rows at a time. Measured (iso512.oct, 1600x1200, exact, 2 threads,
+    // fastest-to-slowest of 6 interleaved runs on a 2-core VM): 0.1311-0.1755
+    // s serial per-pixel copy, 0.1283-0.1541 s this; bit-identical frames.
+    // Exact's 2-thread scaling (about 1.5x there) is not this copy: 32x32
+    // tiles instead of 128x128 changed nothing at 2 threads and cost 5 % on
+    // one.
+    let cols = tiles.iter().take_while(|t| t.y0 == 0).count().max(1);
+    let band = tiles.first().map_or(1, |t| t.height as usize) * w as usize;
+    let bands = n.div_ceil(band.max(1));
+    let mut id_bands = bands_of(ids.as_mut(), band, bands);
+    let mut depth_bands = bands_of(depth.as_mut(), band, bands);
+    pool.install(|| {
+        rgb.par_chunks_mut(3 * band)
+            .zip(how.par_chunks_mut(band))
+            .zip(id_bands.par_iter_mut())
+            .zip(depth_bands.par_iter_mut())
+            .enumerate()
+            .for_each(|(r, (((rgb, how), ids), depth))| {
+                let base = r * band;
+                for out in &outs[r * cols..((r + 1) * cols).min(outs.len())] {
+                    let t = out.tile();
+                    let (c, l, d, p) = out.buffers();
+                    for row in 0..t.height as usize {
+                        let src = row * t.width as usize;
+                        let dst = (t.y0 as usize + row) * w as usize + t.x0 as usize - base;
+                        let len = t.width as usize;
+                        rgb[3 * dst..3 * (dst + len)].copy_from_slice(c[src..src + len].as_flattened());
+                        how[dst..dst + len].copy_from_slice(&p[src..src + len]);
+                        if let Some(ids) = ids {
+                            ids[dst..dst + len].copy_from_slice(&l[src..src + len]);
+                        }
+                        if let Some(depth) = depth {
+                            depth[dst..dst + len].copy_from_slice(&d[src..src + len]);
+                        }
+                    }
+                }
+            });
+    });
     let mut sums = TileStats::default();
     for out in &outs {
-        let t = out.tile();
-        let (c, l, d, p) = out.buffers();
-        for row in 0..t.height as usize {
-            let src = row * t.width as usize;
-            let dst = (t.y0 as usize + row) * w as usize + t.x0 as usize;
-            let len = t.width as usize;
-            for (k, col) in c[src..src + len].iter().enumerate() {
-                rgb[3 * (dst + k)..3 * (dst + k) + 3].copy_from_slice(col);
-            }
-            how[dst..dst + len].copy_from_slice(&p[src..src + len]);
-            if let Some(ids) = &mut ids {
-                ids[dst..dst + len].copy_from_slice(&l[src..src + len]);
-            }
-            if let Some(depth) = &mut depth {
-                depth[dst..dst + len].copy_from_slice(&d[src..src + len]);
-            }
-        }
         sums.add(out.stats());
     }
     let seconds = start.elapsed().as_secs_f64();
