@@ -68,17 +68,16 @@ fn to_index(tree: &Tree, r: &RayLine, integer_frame: bool, file: &str) -> Result
     } else {
         WorldRay::new(r.origin, r.dir).and_then(|w| w.to_index(tree.frame()))
     };
-    let ray = res.map_err(|e| {
+    res.map_err(|e| {
         let (field, value) = match e {
             RayError::NonFiniteOrigin => ("ox oy oz", r.origin),
-            RayError::NonFiniteDirection | RayError::ZeroDirection => ("dx dy dz", r.dir),
+            RayError::NonFiniteDirection | RayError::ZeroDirection | RayError::DirectionTooSmall => ("dx dy dz", r.dir),
         };
         // The line's numbers are finite (parse_rays checked them): when the
         // world ray itself is valid, a non-finite or vanished value comes
         // from the tree's frame.
-        if integer_frame || WorldRay::new(r.origin, r.dir).is_err() {
-            CliError(format!("{file}:{}: field {field}: {e}", r.line))
-        } else {
+        let framed = e != RayError::DirectionTooSmall && !integer_frame && WorldRay::new(r.origin, r.dir).is_ok();
+        if framed {
             CliError(format!(
                 "{file}:{}: field {field}: {value:?} {} in the tree's integer frame (world to integer scale {}): \
                  the ray lies too far from, or is too small for, the scene box to trace",
@@ -90,32 +89,10 @@ fn to_index(tree: &Tree, r: &RayLine, integer_frame: bool, file: &str) -> Result
                 },
                 tree.frame().scale()
             ))
+        } else {
+            CliError(format!("{file}:{}: field {field}: {e}", r.line))
         }
-    })?;
-    // A direction so small against the origin's distance that the ray's
-    // parameter to the root's main planes overflows would be traced as a
-    // miss whatever it points at: refuse it instead of answering wrongly.
-    let (o, d) = if integer_frame {
-        (r.origin, r.dir)
-    } else {
-        WorldRay::new(r.origin, r.dir)
-            .map(|w| w.in_frame(tree.frame()))
-            .unwrap_or((r.origin, r.dir))
-    };
-    let m = octree_trace::main_axis(d);
-    let edge = octree_core::ROOT_EDGE as f64;
-    if ![(0.0 - o[m]) / d[m], (edge - o[m]) / d[m]]
-        .iter()
-        .all(|s| s.is_finite())
-    {
-        return Err(CliError(format!(
-            "{file}:{}: field dx dy dz: direction {:?} is too small for its origin's distance {:?} to trace in \
-             double precision (the ray's parameter to the root cube's planes overflows); scale it up, only its \
-             direction matters",
-            r.line, r.dir, r.origin
-        )));
-    }
-    Ok(ray)
+    })
 }
 
 pub fn run(a: &TraceArgs) -> Result<(), CliError> {

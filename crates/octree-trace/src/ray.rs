@@ -28,6 +28,10 @@ pub enum RayError {
     NonFiniteDirection,
     /// The direction is the zero vector (or too small to normalise).
     ZeroDirection,
+    /// The direction is so small against the origin's distance from the
+    /// root cube that the ray's parameter to the cube's main planes
+    /// overflows: the ray cannot be held as its two points on them.
+    DirectionTooSmall,
 }
 
 impl std::fmt::Display for RayError {
@@ -36,6 +40,10 @@ impl std::fmt::Display for RayError {
             RayError::NonFiniteOrigin => "ray origin is not finite",
             RayError::NonFiniteDirection => "ray direction is not finite",
             RayError::ZeroDirection => "ray direction is zero",
+            RayError::DirectionTooSmall => {
+                "ray direction is too small for its origin's distance to be traced in double precision \
+                 (its parameter to the root cube's planes overflows); scale it up, only its direction matters"
+            }
         })
     }
 }
@@ -105,7 +113,7 @@ impl WorldRay {
         if o.iter().chain(d.iter()).any(|c| !c.is_finite()) || d.iter().all(|&c| c == 0.0) {
             return IndexRay::from_float(o, d);
         }
-        Ok(IndexRay::from_valid(o.map(|c| c + 0.0), d.map(|c| c + 0.0)))
+        IndexRay::from_valid(o.map(|c| c + 0.0), d.map(|c| c + 0.0))
     }
 }
 
@@ -160,18 +168,25 @@ impl IndexRay {
     /// Non-finite or zero inputs.
     pub fn from_float(origin: [f64; 3], dir: [f64; 3]) -> Result<IndexRay, RayError> {
         let w = WorldRay::new(origin, dir)?;
-        Ok(IndexRay::from_valid(w.origin, w.dir))
+        IndexRay::from_valid(w.origin, w.dir)
     }
 
     /// [`IndexRay::from_float`] for inputs already checked by
     /// [`WorldRay::new`] (finite, nonzero direction, no `-0.0`).
+    ///
+    /// # Errors
+    /// `DirectionTooSmall` when the parameters to the main planes overflow
+    /// (the two points would be NaN and the ray a false miss).
     #[inline]
-    fn from_valid(o: [f64; 3], d: [f64; 3]) -> IndexRay {
+    fn from_valid(o: [f64; 3], d: [f64; 3]) -> Result<IndexRay, RayError> {
         let m = main_axis(d);
         let [u, v] = other_axes(m);
         let n = ROOT_EDGE as f64;
         // Points on the two main planes; f64 holds them to far below a tick.
         let (s0, s1) = ((0.0 - o[m]) / d[m], (n - o[m]) / d[m]);
+        if !(s0.is_finite() && s1.is_finite()) {
+            return Err(RayError::DirectionTooSmall);
+        }
         let lim = 3.0 * n * ONE as f64;
         // A point rounds to a tick; it misses when NaN or beyond the limit
         // after rounding, i.e. at `lim + 0.5` or more.
@@ -213,7 +228,7 @@ impl IndexRay {
             dir: d,
         };
         r.misses |= !r.in_range();
-        r
+        Ok(r)
     }
 
     /// A ray given exactly by its points on the main planes (ticks), for
