@@ -489,6 +489,18 @@ fn depth_label(scene: &Scene) -> String {
 
 /// The exact spheres of a scene, if it is made of spheres (they are
 /// checked against the built tree before any comparison).
+/// The scene's own camera at `width x height`: the exact-sphere comparisons
+/// need one (a framed view would depend on the tree built at each depth).
+fn exact_camera(scene: &Scene, path: &Path, width: u32, height: u32) -> anyhow::Result<octree_render::Camera> {
+    let cam = scene.camera().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: the exact-sphere comparison needs the scene's camera",
+            path.display()
+        )
+    })?;
+    Ok(cam.with_size(width, height)?)
+}
+
 fn exact_of(root: &Path, path: &Path, scene: &Scene) -> anyhow::Result<Option<Exact>> {
     let v = serde_json::to_value(&scene.def().source)?;
     let dir = path.parent().unwrap_or(root);
@@ -536,15 +548,7 @@ fn sweep(
         };
         o.exact = Some(exact.origin.clone());
         progress.phase("exact spheres");
-        let cam = scene0
-            .camera()
-            .ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{}: the exact-sphere comparison needs the scene's camera",
-                    path.display()
-                )
-            })?
-            .with_size(width, height)?;
+        let cam = exact_camera(&scene0, &path, width, height)?;
         let hits = measure::exact_hits(&exact, &cam);
         for &d in depths {
             progress.start(&format!("{}-d{d}", o.name));
@@ -632,15 +636,7 @@ fn normals(
             bail!("skipped: the scene has no exact sphere surface (or places it by a transform)");
         };
         o.exact = Some(exact.origin.clone());
-        let cam = scene0
-            .camera()
-            .ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{}: the exact-sphere comparison needs the scene's camera",
-                    path.display()
-                )
-            })?
-            .with_size(width, height)?;
+        let cam = exact_camera(&scene0, &path, width, height)?;
         let hits = match hits {
             Some(h) if h.len() == (width * height) as usize => h,
             _ => {
