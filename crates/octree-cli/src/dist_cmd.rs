@@ -212,7 +212,10 @@ pub fn render_dist(a: &RenderArgs) -> Result<(), CliError> {
             targets.push(("--id-out", p));
         }
         let manifest = partition::manifest_path(input);
-        Outputs::plan(&targets, &[manifest.as_path()])
+        let inputs: Vec<&Path> = std::iter::once(manifest.as_path())
+            .chain(a.camera.camera.as_deref())
+            .collect();
+        Outputs::plan(&targets, &inputs)
             .map(|o| outputs = Some(o))
             .map_err(|e| DistError::new(e.0))
     } else {
@@ -224,11 +227,12 @@ pub fn render_dist(a: &RenderArgs) -> Result<(), CliError> {
         want_ids: false,
         surface: !a.no_surface,
     };
+    // The single-process view of the whole tree: framed at the final size,
+    // then the camera flags, as `octree render TREE.oct` does.
     let view = |t: &Tree| {
-        let (camera, shading) = input::oct_view(t).map_err(|e| DistError::new(e.0))?;
-        let camera = camera
-            .with_size(a.width.unwrap_or(camera.width()), a.height.unwrap_or(camera.height()))
-            .map_err(|e| DistError::new(format!("--width/--height: {e}")))?;
+        let (w, h) = (a.width.unwrap_or(800), a.height.unwrap_or(600));
+        let (camera, shading) = input::oct_view(t, w, h).map_err(|e| DistError::new(e.0))?;
+        let camera = crate::camera_args::apply(&a.camera, &camera).map_err(|e| DistError::new(e.0))?;
         Ok((camera, shading))
     };
     let d = render_distributed(comm.as_ref(), input, &view, schedule.as_ref(), &opts, pre)

@@ -92,8 +92,8 @@ pub fn load_to_depth(
                     t
                 }
             };
-            let (camera, shading) = oct_view(&tree)?;
-            framed = true;
+            let (camera, shading) = oct_view(&tree, width.unwrap_or(800), height.unwrap_or(600))?;
+            framed = false;
             (p.display().to_string(), camera, tree, shading, 0.0)
         }
         Some(p) if is_ron(p) => {
@@ -129,12 +129,13 @@ pub fn load_to_depth(
     })
 }
 
-/// The view of a bare `.oct` tree: the overview camera at 800 x 600 and the
-/// default lights, on its normals (or on its precomputed diffuse channel
-/// when it has that and no normals). Depends only on the frame and the
-/// channels, so every part of a partition gets the whole tree's view.
-pub fn oct_view(tree: &Tree) -> Result<(Camera, Shading), CliError> {
-    let camera = Camera::overview(tree, 800, 600)?;
+/// The view of a bare `.oct` tree at `width x height`: the overview camera
+/// framed at that size and the default lights, on its normals (or on its
+/// precomputed diffuse channel when it has that and no normals). Depends
+/// only on the frame and the channels, so every part of a partition gets
+/// the whole tree's view.
+pub fn oct_view(tree: &Tree, width: u32, height: u32) -> Result<(Camera, Shading), CliError> {
+    let camera = Camera::overview(tree, width, height).map_err(|e| CliError(format!("--width/--height: {e}")))?;
     let ch = tree.channels();
     let shading = Shading {
         lighting: if ch.normal.is_none() && ch.diffuse.is_some() {

@@ -134,6 +134,32 @@ fn one_process_composite_equals_the_plain_render() {
     assert_eq!(v["per_rank"][0]["parts"], serde_json::json!([0, 1, 2]));
 }
 
+#[test]
+fn a_tall_image_and_camera_flags_frame_the_composite_as_one_process() {
+    // A portrait image is framed at its own size (the eye farther back than
+    // at 4:3), and camera flags move the view: both as `render TREE.oct`.
+    let dir = setup("tall", &[2]);
+    for extra in [&[][..], &["--eye", "3,2.5,4", "--fov", "30"][..]] {
+        let size = ["--width", "120", "--height", "200"];
+        let plain: Vec<&str> = ["render", "t.oct", "-o", "one.png", "--id-out", "one.ids"]
+            .iter()
+            .chain(&size)
+            .chain(extra)
+            .copied()
+            .collect();
+        ok(octree(&dir, &plain), "render");
+        let dist: Vec<&str> = ["render", "p2", "--distributed", "-o", "two.png", "--id-out", "two.ids"]
+            .iter()
+            .chain(&size)
+            .chain(extra)
+            .copied()
+            .collect();
+        ok(octree(&dir, &dist), "render --distributed");
+        assert!(same(&dir, "one.png", "two.png"), "{extra:?}: image differs");
+        assert!(same(&dir, "one.ids", "two.ids"), "{extra:?}: hit leaves differ");
+    }
+}
+
 /// A clean failure: status 1, one line, every needle, no panic.
 fn fails(dir: &Path, args: &[&str], needles: &[&str]) {
     let o = octree(dir, args);
