@@ -87,8 +87,7 @@ pub fn run(
     let mut render_seconds = Vec::with_capacity(paths.len());
     let mut name = String::new();
     for i in 0..n {
-        let yaw = std::f64::consts::TAU * i as f64 / n as f64;
-        let cam = octree_render::framing::orbit(&loaded.camera, yaw, 0.0)?;
+        let cam = octree_render::turntable(&loaded.camera, i, n)?;
         let t = Instant::now();
         let frame = if a.direct {
             render_direct(&loaded.tree, &cam, &loaded.shading, opts)?

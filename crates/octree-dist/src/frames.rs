@@ -20,13 +20,10 @@ use crate::error::DistError;
 /// `n == 0` or `i >= n`, or a camera that cannot be made (as
 /// `Camera::new`).
 pub fn orbit(camera: &Camera, i: usize, n: usize) -> Result<Camera, DistError> {
-    if n == 0 || i >= n {
+    let (Ok(i), Ok(n)) = (u32::try_from(i), u32::try_from(n)) else {
         return Err(DistError::new(format!("orbit frame {i} of {n}")));
-    }
-    // The turntable's own turn (`octree render --orbit` on one process), so
-    // that frames spread over ranks are the same files.
-    let yaw = std::f64::consts::TAU * i as f64 / n as f64;
-    Ok(octree_render::framing::orbit(camera, yaw, 0.0)?)
+    };
+    Ok(octree_render::turntable(camera, i, n)?)
 }
 
 /// Render frames `0..n` across the ranks of `comm`: `work(i)` renders frame

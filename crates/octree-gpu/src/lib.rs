@@ -371,9 +371,7 @@ impl Gpu {
             })
             .collect();
         let ctx = FrameContext::new(tree, camera, shading);
-        let effective = (0..h)
-            .map(|py| (0..w).filter(|&px| ctx.is_effective(px, py)).count() as u64)
-            .sum();
+        let effective = octree_render::count_effective(&ctx);
         let mut stats = FrameStats {
             schedule: format!("gpu-{}", scene.shape.name()),
             width: w,

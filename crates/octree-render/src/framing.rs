@@ -109,6 +109,19 @@ pub fn orbit(cam: &Camera, yaw: f64, pitch: f64) -> Result<Camera, RenderError> 
     )
 }
 
+/// Frame `i` of an `n`-frame turntable around `cam`'s target: [`orbit`]
+/// by `2 pi i / n` about its up axis (frame 0 is the camera itself). The one
+/// turn that `octree render --orbit` uses on one process and over MPI ranks.
+///
+/// # Errors
+/// `n == 0` or `i >= n`; otherwise as [`Camera::new`].
+pub fn turntable(cam: &Camera, i: u32, n: u32) -> Result<Camera, RenderError> {
+    if n == 0 || i >= n {
+        return Err(RenderError::camera(format!("turntable frame {i} of {n}")));
+    }
+    orbit(cam, std::f64::consts::TAU * i as f64 / n as f64, 0.0)
+}
+
 /// The camera moved parallel to the image plane by `dx` image widths to the
 /// right and `dy` image heights up, measured at the target's distance (a
 /// pan of 1 moves the target by the visible width there); eye and target
@@ -119,10 +132,9 @@ pub fn orbit(cam: &Camera, yaw: f64, pitch: f64) -> Result<Camera, RenderError> 
 pub fn pan(cam: &Camera, dx: f64, dy: f64) -> Result<Camera, RenderError> {
     let (e, t) = (DVec3::from(cam.eye()), DVec3::from(cam.target()));
     let dist = (t - e).length();
-    let f = DVec3::from(cam.forward());
-    let right = unit(f.cross(unit(DVec3::from(cam.up()))));
-    let up = right.cross(f);
-    let h = 2.0 * dist * (cam.fov_y().to_radians() * 0.5).tan();
+    // The camera's own orthonormal basis and tan(fov / 2).
+    let (right, up) = (DVec3::from(cam.right()), DVec3::from(cam.up_ortho()));
+    let h = 2.0 * dist * cam.tan_half();
     let w = h * cam.width() as f64 / cam.height() as f64;
     let m = right * dx * w + up * dy * h;
     Camera::new(

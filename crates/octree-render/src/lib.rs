@@ -48,14 +48,16 @@ pub use compare::{Comparison, compare, compare_rgb};
 pub use direct::render_direct;
 pub use error::{RenderError, RenderErrorKind};
 pub use exact::{EXACT_BLOCK, ExactSchedule};
-pub use framing::{FRAMING_DIR, FRAMING_FOV_Y, FRAMING_UP, bounding_sphere, framing_camera};
+pub use framing::{FRAMING_DIR, FRAMING_FOV_Y, FRAMING_UP, bounding_sphere, framing_camera, turntable};
 pub use lod::{LodSchedule, NODE_ID, shade_node};
 pub use named::{SCHEDULE_NAMES, SPACINGS, schedule_by_name};
 /// Lights and the precomputed diffuse channel live below the renderer, in
 /// `octree-light`; they are re-exported here for callers that render.
 pub use octree_light::{Light, LightError, Lights, MAX_LIGHTS, precompute_diffuse};
 pub use output::{write_atomic, write_depth, write_ids, write_png};
-pub use render::{FrameStats, RenderOptions, RenderProgress, RenderedFrame, render, render_with_progress};
+pub use render::{
+    FrameStats, RenderOptions, RenderProgress, RenderedFrame, count_effective, render, render_with_progress,
+};
 pub use schedule::{
     FrameContext, FullSchedule, MISS, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut, TileRays,
     TileStats, TraceOrigin,

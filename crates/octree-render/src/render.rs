@@ -298,8 +298,9 @@ pub fn render_with_progress(
     })
 }
 
-/// Pixels whose ray meets the scene box (in parallel, by rows).
-pub(crate) fn count_effective(ctx: &FrameContext<'_>) -> u64 {
+/// Pixels whose ray meets the scene box (the frame statistics' effective
+/// rays; in parallel, by rows, on the caller's thread pool).
+pub fn count_effective(ctx: &FrameContext<'_>) -> u64 {
     let cam = ctx.camera();
     (0..cam.height())
         .into_par_iter()
