@@ -41,5 +41,6 @@ pub use lod::{Aggregates, ColourFilter};
 pub use node::{Child, Masks, Node, NodeKind};
 pub use solid::{BoxSolid, Class, Solid, Sphere, Surface, Union};
 pub use storage::progressive::{self, Level};
+pub use storage::write_atomic;
 pub use surface::{SurfaceEncoding, SurfaceFit, Surfaces};
 pub use tree::{Form, KindCounts, Memory, Root, Tree};

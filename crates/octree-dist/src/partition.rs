@@ -286,25 +286,9 @@ pub fn assign(tree: &Tree, k: u8, parts: u32) -> (Vec<u32>, Vec<u64>) {
     (part_of, units)
 }
 
-/// Write `bytes` to `path` through a temporary beside it, synced and
-/// renamed; the temporary is removed on failure.
+/// Write `bytes` to `path` atomically (`octree_core::write_atomic`).
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), DistError> {
-    use std::io::Write;
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let res = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = res {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(path, "write", e));
-    }
-    Ok(())
+    octree_core::write_atomic(path, bytes).map_err(|e| io_err(path, "write", e))
 }
 
 fn part_names(i: usize) -> (String, String) {

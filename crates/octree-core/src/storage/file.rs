@@ -9,8 +9,13 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Write `bytes` to `path` through a fresh temporary file beside it.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+/// Write `bytes` to `path` through a fresh temporary file beside it
+/// (created exclusively, synced, renamed; the folder synced after). On any
+/// error the temporary is removed and `path` is untouched.
+///
+/// # Errors
+/// The I/O error of the first step that failed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let name = path
         .file_name()
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path names no file"))?;

@@ -25,7 +25,7 @@ mod v1;
 pub use bytes::crc32;
 pub use v1::{FORMAT_VERSION, HEADER_LEN, MAGIC, MAX_DECODED_BYTES, MAX_EXPANSION, SECTION_HEADER_LEN, ZSTD_LEVEL};
 
-use file::write_atomic;
+pub use file::write_atomic;
 use v1::{decode, encode};
 
 impl Tree {
