@@ -30,7 +30,7 @@ use octree_render::{Camera, FrameContext, FrameStats, MISS, Provenance, Rendered
 
 mod surfels;
 
-pub use surfels::{FINAL_COLOUR, Surfel, SurfelError, SurfelShape, Surfels, pack_normal, unpack_normal};
+pub use surfels::{FINAL_COLOUR, Surfel, SurfelError, SurfelShape, Surfels, pack_normal};
 
 /// What can go wrong on the GPU path.
 #[derive(Debug)]
@@ -75,8 +75,10 @@ pub struct Gpu {
     info: wgpu::AdapterInfo,
 }
 
-/// Most lights the shader takes (`octree_render::MAX_LIGHTS` or fewer).
-const SHADER_LIGHTS: usize = 8;
+/// Lights the shader takes: every light a scene may have (the WGSL
+/// `View.lights` array has this length).
+const SHADER_LIGHTS: usize = octree_render::MAX_LIGHTS;
+const _: () = assert!(SHADER_LIGHTS == 4, "surfel.wgsl's View.lights holds 4 lights");
 
 /// The uniform block (`View` in `surfel.wgsl`).
 #[repr(C)]
@@ -168,11 +170,6 @@ impl Gpu {
             "{} ({:?}), {}",
             self.info.name, self.info.device_type, self.info.driver_info
         )
-    }
-
-    /// Whether the adapter is a software one (lavapipe).
-    pub fn is_software(&self) -> bool {
-        self.info.device_type == wgpu::DeviceType::Cpu
     }
 
     /// Make `tree`'s surfels (coloured by `shading`) and upload them.
@@ -555,23 +552,4 @@ impl Gpu {
         }
         Ok(planes)
     }
-}
-
-/// One frame of `tree` on the first adapter: [`Gpu::new`], [`Gpu::upload`],
-/// [`Gpu::render`].
-///
-/// # Errors
-/// As those.
-pub fn render_gpu(
-    tree: &Tree,
-    camera: &Camera,
-    shading: &Shading,
-    shape: SurfelShape,
-    surface: bool,
-    want_depth: bool,
-    want_ids: bool,
-) -> Result<RenderedFrame, GpuError> {
-    let gpu = Gpu::new()?;
-    let scene = gpu.upload(tree, shading, shape, surface)?;
-    gpu.render(tree, &scene, camera, shading, want_depth, want_ids)
 }

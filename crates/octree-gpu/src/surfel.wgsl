@@ -17,7 +17,7 @@ struct View {
     // xyz: the eye relative to the surfels' origin; w: the shape.
     eye: vec4<f32>,
     // xyz: unit direction towards light k; w: its intensity.
-    lights: array<vec4<f32>, 8>,
+    lights: array<vec4<f32>, 4>,
     // x: ambient; y: number of lights.
     params: vec4<f32>,
 }

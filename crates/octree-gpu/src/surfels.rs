@@ -81,10 +81,6 @@ pub struct Surfels {
     pub origin: [f64; 3],
     /// One per boundary leaf, in leaf order.
     pub surfels: Vec<Surfel>,
-    /// Whether colours are final (the tree has normals, or precomputed
-    /// diffuse light is used): then the GPU's colour of a leaf is the CPU
-    /// renderer's, byte for byte.
-    pub final_colour: bool,
 }
 
 /// Why a tree cannot be drawn as surfels.
@@ -106,7 +102,8 @@ pub fn pack_normal(n: [f32; 3]) -> u32 {
 }
 
 /// The unit vector of [`pack_normal`]'s fields (as the shader decodes them).
-pub fn unpack_normal(p: u32) -> [f32; 3] {
+#[cfg(test)]
+fn unpack_normal(p: u32) -> [f32; 3] {
     let f = |s: u32| (((p >> s) & 0x3ff) as i32) << 22 >> 22;
     let v = [f(0) as f32, f(10) as f32, f(20) as f32];
     let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -162,11 +159,7 @@ impl Surfels {
                 flags: flags | code << 8,
             });
         });
-        Ok(Surfels {
-            origin,
-            surfels,
-            final_colour,
-        })
+        Ok(Surfels { origin, surfels })
     }
 
     /// Bytes of the surfel records.
