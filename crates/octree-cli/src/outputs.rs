@@ -190,12 +190,14 @@ impl Outputs {
 
 impl Drop for Outputs {
     fn drop(&mut self) {
-        crate::cleanup::unregister(self.files.iter().map(|f| f.2.as_path()));
         for (_, _, tmp) in &self.files {
             if !self.committed {
                 // Best effort: the temporary may not have been written.
                 let _ = std::fs::remove_file(tmp);
             }
         }
+        // Only now: a signal arriving before the removals still finds the
+        // temporaries registered and removes them itself.
+        crate::cleanup::unregister(self.files.iter().map(|f| f.2.as_path()));
     }
 }
