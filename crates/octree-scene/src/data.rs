@@ -80,7 +80,7 @@ pub(crate) fn aligned_voxel(s: &Source, bounds: &Aabb, depth: u8) -> Option<f64>
                 Some(b) => longest(&b.min, &b.max),
                 None => longest(&bounds.min, &bounds.max),
             };
-            Some(l / f64::from(1u32 << depth))
+            Some(octree_sources::las::voxel_edge(l, depth))
         }
         _ => None,
     }

@@ -96,8 +96,9 @@ pub fn read_las(path: impl AsRef<Path>, opts: &CloudOptions) -> Result<(PointClo
             octree_core::MAX_DEPTH
         ))));
     }
-    std::fs::File::open(path).map_err(|e| err(ErrorKind::Io(e)))?;
-    let mut reader = las::Reader::from_path(path).map_err(|e| err(ErrorKind::Format(format!("LAS header: {e}"))))?;
+    let file = std::fs::File::open(path).map_err(|e| err(ErrorKind::Io(e)))?;
+    let mut reader = las::Reader::new(std::io::BufReader::new(file))
+        .map_err(|e| err(ErrorKind::Format(format!("LAS header: {e}"))))?;
     let header = reader.header().clone();
     let total = header.number_of_points();
     let has_rgb = header.point_format().has_color;
@@ -204,8 +205,7 @@ impl PointCloud {
         };
         let n = 1u64 << opts.depth;
         let longest = ext.iter().cloned().fold(0.0, f64::max);
-        // A cloud of one point (or one plane of points) still gets a size.
-        let voxel = if longest > 0.0 { longest / n as f64 } else { 1.0 };
+        let voxel = voxel_edge(longest, opts.depth);
         let eight_bit = rgb && pts.iter().all(|(_, c)| c.iter().all(|&v| v < 256));
         let mut sums: HashMap<u64, ([u64; 3], u64)> = HashMap::new();
         let mut dims = [1u64; 3];
@@ -490,6 +490,17 @@ pub fn write_las(path: &Path, points: &[SurveyPoint]) -> std::io::Result<()> {
         w.close().map_err(io)?;
     }
     std::fs::rename(&tmp, path)
+}
+
+/// The voxel edge of a cloud whose longest extent (of its points, or of
+/// its world box) is `longest`, at `depth`: `longest / 2^depth`; a cloud of
+/// one point (or one plane of points) still gets an edge of 1.
+pub fn voxel_edge(longest: f64, depth: u8) -> f64 {
+    if longest > 0.0 {
+        longest / f64::from(1u32 << depth)
+    } else {
+        1.0
+    }
 }
 
 #[cfg(test)]

@@ -87,14 +87,9 @@ pub enum VoxSelect {
 /// positive, or a composed grid larger than [`MAX_VOXELS`]; `Empty` for a
 /// model (or scene) without voxels.
 pub fn read_vox(path: impl AsRef<Path>, select: VoxSelect, voxel_size: f64) -> Result<VoxModel, Error> {
-    use std::io::Read;
     let path = path.as_ref();
     let err = |k| Error::file(path, k);
-    let f = std::fs::File::open(path).map_err(|e| err(ErrorKind::Io(e)))?;
-    let mut bytes = Vec::new();
-    f.take(MAX_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| err(ErrorKind::Io(e)))?;
+    let bytes = crate::error::read_maybe_gz_at_most(path, MAX_FILE_BYTES + 1)?;
     if bytes.len() as u64 > MAX_FILE_BYTES {
         return Err(err(ErrorKind::Options(format!(
             "the file is larger than {MAX_FILE_BYTES} bytes"
@@ -350,11 +345,10 @@ impl VoxModel {
     /// A model from voxels at MagicaVoxel positions with `1 + palette
     /// index`; later voxels win at the same position.
     fn from_placed(placed: &[([i64; 3], u8)], palette: [[u8; 3]; 256], voxel_size: f64) -> Result<VoxModel, ErrorKind> {
-        let to_world = |p: [i64; 3]| p;
         let mut lo = [i64::MAX; 3];
         let mut hi = [i64::MIN; 3];
         for (p, _) in placed {
-            let w = to_world(*p);
+            let w = *p;
             for a in 0..3 {
                 lo[a] = lo[a].min(w[a]);
                 hi[a] = hi[a].max(w[a]);
@@ -372,7 +366,7 @@ impl VoxModel {
         let dims = dims.map(|d| d as usize);
         let mut cells = vec![0u8; n as usize];
         for (p, c) in placed {
-            let w = to_world(*p);
+            let w = *p;
             let i = [0, 1, 2].map(|a| (w[a] - lo[a]) as usize);
             cells[i[0] + dims[0] * (i[1] + dims[1] * i[2])] = *c;
         }
