@@ -17,10 +17,7 @@ use std::time::{Duration, Instant};
 use minifb::{Key, KeyRepeat, MouseButton, MouseMode, Window, WindowOptions};
 use octree_core::Tree;
 use octree_render::framing::{orbit, pan, zoom};
-use octree_render::{
-    Camera, Coherence, CoherentSchedule, EXACT_BLOCK, ExactSchedule, FullSchedule, LodSchedule, PAPER_SPACING,
-    RenderOptions, RenderedFrame, Schedule, render, write_png,
-};
+use octree_render::{Camera, LodSchedule, RenderOptions, RenderedFrame, render, schedule_by_name, write_png};
 
 use crate::camera_args::{CameraArgs, block};
 use crate::error::{CliError, stdout_error};
@@ -68,15 +65,6 @@ impl ViewSchedule {
             ViewSchedule::Full => ViewSchedule::Linear,
             ViewSchedule::Linear => ViewSchedule::Area,
             ViewSchedule::Area => ViewSchedule::Exact,
-        }
-    }
-
-    fn build(self) -> Box<dyn Schedule> {
-        match self {
-            ViewSchedule::Exact => Box::new(ExactSchedule::new(EXACT_BLOCK)),
-            ViewSchedule::Full => Box::new(FullSchedule),
-            ViewSchedule::Linear => Box::new(CoherentSchedule::new(Coherence::Linear, PAPER_SPACING, 0)),
-            ViewSchedule::Area => Box::new(CoherentSchedule::new(Coherence::Area, PAPER_SPACING, 0)),
         }
     }
 
@@ -150,13 +138,9 @@ impl Viewer {
         let cam = if div == 1 { self.cam } else { self.cam.with_size(w, h)? };
         let lod = LODS[self.lod];
         if lod > 0.0 {
-            if self.lod_tree.is_none() {
-                let t = if self.tree.aggregates().is_some() {
-                    self.tree.clone()
-                } else {
-                    self.tree.clone().with_aggregates(octree_core::ColourFilter::Mean)
-                };
-                self.lod_tree = Some(t);
+            // The tree's own aggregates, or a copy with them made once.
+            if self.tree.aggregates().is_none() && self.lod_tree.is_none() {
+                self.lod_tree = Some(self.tree.clone().with_aggregates(octree_core::ColourFilter::Mean));
             }
             let tree = self.lod_tree.as_ref().unwrap_or(&self.tree);
             return Ok(render(
@@ -171,7 +155,8 @@ impl Viewer {
             &self.tree,
             &cam,
             &self.shading,
-            self.schedule.build().as_ref(),
+            // The same mapping as `octree render --schedule NAME`.
+            schedule_by_name(self.schedule.name(), None, 0)?.as_ref(),
             &self.opts,
         )?)
     }
