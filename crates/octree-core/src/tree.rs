@@ -409,65 +409,7 @@ impl Tree {
         if self.form == Form::Shell {
             return self.clone();
         }
-        let shell_root = |r: Root| Tree {
-            form: Form::Shell,
-            depth: self.depth,
-            frame: self.frame,
-            root: r,
-            nodes: Vec::new(),
-            n_leaves: 0,
-            channels: self.channels.select(&[]),
-            aggregates: None,
-        };
-        match self.root {
-            Root::Empty => return shell_root(Root::Empty),
-            Root::Leaf(k) if !k.is_boundary() => return shell_root(Root::Empty),
-            Root::Leaf(_) => return self.clone_as_shell(),
-            Root::Node => {}
-        }
-        // Bottom-up: a node is kept when it holds a boundary leaf or a kept
-        // child node. Children come after parents in breadth-first order.
-        let n = self.nodes.len();
-        let mut new_masks = vec![Masks::default(); n];
-        for i in (0..n).rev() {
-            let node = &self.nodes[i];
-            let mut m = Masks::default();
-            for c in 0..8u8 {
-                let bit = 1u8 << c;
-                match node.child(c) {
-                    Child::Empty => {}
-                    Child::Leaf { kind, .. } => {
-                        if kind.is_boundary() {
-                            m.child |= bit;
-                            m.leaf |= bit;
-                            m.boundary |= bit;
-                            if kind == NodeKind::BoundaryTerm {
-                                m.term |= bit;
-                            }
-                        }
-                    }
-                    Child::Node(j) => {
-                        if new_masks[j as usize].child != 0 {
-                            m.child |= bit;
-                        }
-                    }
-                }
-            }
-            new_masks[i] = m;
-        }
-        let kept: Vec<Masks> = new_masks.into_iter().filter(|m| m.child != 0).collect();
-        if kept.is_empty() {
-            return shell_root(Root::Empty);
-        }
-        let mut keep_leaves = Vec::new();
-        self.for_each_leaf(|_, kind, leaf| {
-            if kind.is_boundary() {
-                keep_leaves.push(leaf);
-            }
-        });
-        let channels = self.channels.select(&keep_leaves);
-        Tree::from_bfs(Form::Shell, self.depth, self.frame, Root::Node, &kept, channels)
-            .expect("pruning a valid volume tree gives a valid shell")
+        self.prune(Form::Shell, |_, kind, _| kind.is_boundary()).0
     }
 
     /// This tree with only the leaves `keep` accepts (called once per leaf
@@ -478,7 +420,13 @@ impl Tree {
     /// are dropped; the surface fit's statistics stay the whole tree's, its
     /// plane count capped at the leaves kept. Pruning keeps the breadth-first order of what remains,
     /// so the kept leaves keep their relative order. O(nodes + leaves).
-    pub fn retain_leaves(&self, mut keep: impl FnMut(CellBox, NodeKind, u32) -> bool) -> (Tree, Vec<u32>) {
+    pub fn retain_leaves(&self, keep: impl FnMut(CellBox, NodeKind, u32) -> bool) -> (Tree, Vec<u32>) {
+        self.prune(self.form, keep)
+    }
+
+    /// [`Tree::retain_leaves`] into a tree of `form` (`to_shell` keeps the
+    /// boundary leaves of a volume tree as a shell).
+    fn prune(&self, form: Form, mut keep: impl FnMut(CellBox, NodeKind, u32) -> bool) -> (Tree, Vec<u32>) {
         let mut kept_leaf = vec![false; self.n_leaves as usize];
         let mut kept = Vec::new();
         self.for_each_leaf(|cell, kind, leaf| {
@@ -488,7 +436,7 @@ impl Tree {
             }
         });
         let bare = |root: Root| {
-            Tree::from_bfs(self.form, self.depth, self.frame, root, &[], self.select_capped(&kept))
+            Tree::from_bfs(form, self.depth, self.frame, root, &[], self.select_capped(&kept))
                 .expect("an empty or one-leaf root is valid")
         };
         match self.root {
@@ -497,7 +445,8 @@ impl Tree {
             Root::Leaf(k) => return (bare(Root::Leaf(k)), kept),
             Root::Node => {}
         }
-        // Bottom-up, as `to_shell`: children come after parents.
+        // Bottom-up: a node is kept when it holds a kept leaf or a kept
+        // child node. Children come after parents in breadth-first order.
         let n = self.nodes.len();
         let mut new_masks = vec![Masks::default(); n];
         for i in (0..n).rev() {
@@ -530,7 +479,7 @@ impl Tree {
             return (bare(Root::Empty), kept);
         }
         let channels = self.select_capped(&kept);
-        let tree = Tree::from_bfs(self.form, self.depth, self.frame, Root::Node, &masks, channels)
+        let tree = Tree::from_bfs(form, self.depth, self.frame, Root::Node, &masks, channels)
             .expect("pruning leaves of a valid tree gives a valid tree");
         (tree, kept)
     }
@@ -544,12 +493,6 @@ impl Tree {
             s.fit.planes = s.fit.planes.min(kept.len() as u64);
         }
         ch
-    }
-
-    fn clone_as_shell(&self) -> Tree {
-        let mut t = self.clone();
-        t.form = Form::Shell;
-        t
     }
 }
 
