@@ -267,6 +267,12 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_fragment_is_20_bytes_in_memory() {
+        // docs/DISTRIBUTED.md counts the per-pixel buffers with this size.
+        assert_eq!(std::mem::size_of::<Fragment>(), 20);
+    }
+
+    #[test]
     fn wire_form_round_trips() {
         let f = Fragment {
             rgb: [1, 2, 3],

@@ -4,7 +4,7 @@
 //! Byte buffers of any length: each collective first exchanges the lengths
 //! (`MPI_Allgather`, `MPI_Alltoall`, `MPI_Gather` of one `i32`), then the
 //! bytes (the `v` forms). A buffer over 2^31 - 1 bytes cannot be counted by
-//! MPI; `render` keeps chunks far below (18 bytes per pixel).
+//! MPI; `render` keeps chunks far below (22 bytes per hit pixel sent).
 //!
 //! Not here: what is sent (`render`, `composite`).
 

@@ -75,7 +75,7 @@ pub struct PartEntry {
     pub map: String,
     /// CRC-32 of the leaf map.
     pub map_crc32: u32,
-    /// Leaves in the part (the map has `4 * leaves` bytes).
+    /// Leaves in the part (its leaf map has `4 + 8 * runs` bytes).
     pub leaves: u64,
     /// Units (subtrees or shallow leaves) in the part.
     pub units: u64,
