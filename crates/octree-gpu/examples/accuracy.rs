@@ -83,21 +83,6 @@ fn main() {
                 }
                 let f = frame.expect("one frame");
                 let c = compare(&f, &cpu).expect("same size").with_depth_error(&f, &cpu, voxel);
-                let mut errs: Vec<f64> = f
-                    .depth
-                    .as_ref()
-                    .unwrap()
-                    .iter()
-                    .zip(cpu.depth.as_ref().unwrap())
-                    .filter(|(a, b)| a.is_finite() && b.is_finite())
-                    .map(|(a, b)| (*a as f64 - *b as f64).abs() / voxel)
-                    .collect();
-                errs.sort_by(f64::total_cmp);
-                let q = |p: f64| {
-                    errs.get(((errs.len() as f64 - 1.0) * p) as usize)
-                        .copied()
-                        .unwrap_or(0.0)
-                };
                 println!(
                     "| {name} | {}x{} | {} | {} | {} | {:.4} % | {:.4} % | {} | {:.3} / {:.3} | {:.3} | {:.3} | {:.3} | {:.1} |",
                     cam.width(),
@@ -108,8 +93,8 @@ fn main() {
                     c.leaf_mismatch_pct.unwrap_or(0.0),
                     c.hit_miss_mismatches.unwrap_or(0) as f64 * 100.0 / c.pixels as f64,
                     c.psnr_db.map_or("inf".to_string(), |p| format!("{p:.2}")),
-                    q(0.5),
-                    q(0.99),
+                    c.depth_error_p50_voxels.unwrap_or(0.0),
+                    c.depth_error_p99_voxels.unwrap_or(0.0),
                     best,
                     cpu_best,
                     up.upload_seconds(),

@@ -33,6 +33,8 @@ pub struct Comparison {
     /// Largest difference of the hit distance where both frames hit, in
     /// voxels of the tree's depth (see [`Comparison::with_depth_error`]).
     pub depth_error_max_voxels: Option<f64>,
+    /// Median of the same.
+    pub depth_error_p50_voxels: Option<f64>,
     /// 99th percentile of the same.
     pub depth_error_p99_voxels: Option<f64>,
 }
@@ -51,8 +53,11 @@ impl Comparison {
             errs.sort_unstable_by(f64::total_cmp);
             if let Some(&max) = errs.last() {
                 self.depth_error_max_voxels = Some(max);
-                let k = ((errs.len() as f64 * 0.99).ceil() as usize).clamp(1, errs.len()) - 1;
-                self.depth_error_p99_voxels = Some(errs[k]);
+                // The nearest-rank percentile: the smallest error at least a
+                // fraction `p` of the pixels reach.
+                let rank = |p: f64| errs[((errs.len() as f64 * p).ceil() as usize).clamp(1, errs.len()) - 1];
+                self.depth_error_p50_voxels = Some(rank(0.5));
+                self.depth_error_p99_voxels = Some(rank(0.99));
             }
         }
         self
@@ -127,6 +132,7 @@ pub fn compare_rgb(a: &[u8], b: &[u8], ids_a: Option<&[u32]>, ids_b: Option<&[u3
         leaf_mismatch_pct,
         hit_miss_mismatches,
         depth_error_max_voxels: None,
+        depth_error_p50_voxels: None,
         depth_error_p99_voxels: None,
     }
 }
