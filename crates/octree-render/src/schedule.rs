@@ -535,12 +535,66 @@ impl Schedule for FullSchedule {
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
         let rays = ctx.tile_rays(tile);
-        for py in tile.y0..tile.y0 + tile.height {
-            for px in tile.x0..tile.x0 + tile.width {
-                let res = ctx.trace_pixel_ray(rays.pixel_ray(px, py));
-                out.put(ctx, px, py, &res, Provenance::Traced);
+        if ctx.surface() {
+            for py in tile.y0..tile.y0 + tile.height {
+                for px in tile.x0..tile.x0 + tile.width {
+                    let res = ctx.trace_pixel_ray(rays.pixel_ray(px, py));
+                    out.put(ctx, px, py, &res, Provenance::Traced);
+                }
+            }
+            return;
+        }
+        let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
+        for by in (tile.y0..ye).step_by(PACKET_ROWS as usize) {
+            for bx in (tile.x0..xe).step_by(PACKET_COLS as usize) {
+                trace_block(
+                    ctx,
+                    &rays,
+                    out,
+                    [bx, by],
+                    [(bx + PACKET_COLS).min(xe), (by + PACKET_ROWS).min(ye)],
+                );
             }
         }
+    }
+}
+
+/// Pixels per packet of full tracing: 4 x 2.
+const PACKET_COLS: u32 = 4;
+const PACKET_ROWS: u32 = 2;
+
+/// Trace the pixels `lo..hi` (at most 8) as one packet
+/// ([`octree_trace::trace_packet`]: each hit is the single trace's) and put
+/// them.
+fn trace_block(ctx: &FrameContext<'_>, rays: &TileRays<'_>, out: &mut TileOut, lo: [u32; 2], hi: [u32; 2]) {
+    const N: usize = octree_trace::PACKET_LANES;
+    let mut pix = [(0u32, 0u32, None::<PixelRay>); N];
+    let mut index = [IndexRay::from_planes(0, [0; 2], [0; 2], true, None); N];
+    let mut lane = [0usize; N];
+    let (mut n, mut k) = (0, 0);
+    for py in lo[1]..hi[1] {
+        for px in lo[0]..hi[0] {
+            let ray = rays.pixel_ray(px, py);
+            if let Some(r) = ray.index {
+                index[k] = r;
+                lane[k] = n;
+                k += 1;
+            }
+            pix[n] = (px, py, Some(ray));
+            n += 1;
+        }
+    }
+    let mut hits = [None; N];
+    let mut stats = [Stats::default(); N];
+    octree_trace::trace_packet(ctx.tree(), &index[..k], &mut hits[..k], &mut stats[..k]);
+    let mut res: [(Option<Hit>, Stats); N] = [(None, Stats::default()); N];
+    for i in 0..k {
+        res[lane[i]] = (hits[i], stats[i]);
+    }
+    for (i, &(px, py, ray)) in pix[..n].iter().enumerate() {
+        let ray = ray.expect("every pixel of the block has its ray");
+        let (hit, stats) = res[i];
+        out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
     }
 }
 

@@ -30,5 +30,6 @@ pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
 pub use integer::{BoxRay, LeafFilter, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
+pub use integer::{PACKET_LANES, trace_packet};
 pub use integer::{Resume, trace_from_with, trace_path_with, trace_resume, trace_resume_with, trace_with};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

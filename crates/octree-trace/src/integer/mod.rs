@@ -102,6 +102,7 @@ use crate::{Hit, Path, Stats};
 
 mod entry;
 mod interval;
+mod packet;
 mod seg;
 mod setup;
 mod state;
@@ -114,6 +115,7 @@ mod lod;
 pub(crate) use entry::entry_t;
 use entry::make_hit;
 pub use lod::{Lod, LodHit, LodTarget, trace_lod};
+pub use packet::{PACKET_LANES, trace_packet};
 use seg::{ClipSeg, parent_seg};
 use setup::Setup;
 use walk::{First, Mode, Walker};

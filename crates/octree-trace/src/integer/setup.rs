@@ -36,6 +36,12 @@ pub(super) struct Setup {
     pub(super) order: [u32; 256],
     /// `uv` quarter mask (bit `hv * 2 + hu`) -> the children in those quarters.
     pub(super) uv_children: [u8; 16],
+    /// Local halves -> original child index (the inverse of `halves`).
+    pub(super) child_of: [u8; 8],
+    /// A set of children (original bits) -> the same set in local-halves
+    /// bits: ascending bits are an order every ray of this setup crosses
+    /// children in (the packet walk's order for a union of chains).
+    pub(super) to_local: [u8; 256],
     /// 1 when the upper-left corner test of a `uv` quarter admits equality
     /// (`u`'s lower bound and `v`'s upper bound both closed: `!mu && mv`).
     pub(super) closed_ul: i64,
@@ -205,6 +211,24 @@ impl Setup {
             }
             q += 1;
         }
+        let mut child_of = [0u8; 8];
+        let mut c = 0;
+        while c < 8 {
+            child_of[halves[c] as usize] = c as u8;
+            c += 1;
+        }
+        let mut to_local = [0u8; 256];
+        let mut set = 0;
+        while set < 256 {
+            let mut c = 0;
+            while c < 8 {
+                if set & (1 << c) != 0 {
+                    to_local[set] |= 1 << halves[c];
+                }
+                c += 1;
+            }
+            set += 1;
+        }
         Setup {
             axes,
             mirror,
@@ -214,6 +238,8 @@ impl Setup {
             tab_v,
             order,
             uv_children,
+            child_of,
+            to_local,
             closed_ul: (!mirror[0] && mirror[1]) as i64,
             closed_lr: (mirror[0] && !mirror[1]) as i64,
         }

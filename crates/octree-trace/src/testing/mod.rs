@@ -8,16 +8,19 @@
 //! Not here: assertions about any particular traversal (the tests in
 //! `tests/` make those), or anything used by the traversals themselves.
 //!
-//! One module per kind of helper: `trees`, `rays`, `symmetry`, `compare`;
+//! One module per kind of helper: `trees`, `rays`, `symmetry`, `compare`,
+//! `packets` (a ray traced as a lane of a packet);
 //! every name is re-exported here, so `octree_trace::testing::random_tree`
 //! is the path tests use.
 
 mod compare;
+mod packets;
 mod rays;
 mod symmetry;
 mod trees;
 
 pub use compare::*;
+pub use packets::*;
 pub use rays::*;
 pub use symmetry::*;
 pub use trees::*;

@@ -1,0 +1,92 @@
+//! The packet walk (`trace_packet`) against the exact reference and the
+//! single walk: every suite of `suites` run with `testing::packet_trace`,
+//! which traces each ray as one lane of a packet of eight (seven shifted
+//! neighbours, one of them reversed) and fails when any lane's hit or node
+//! count differs from `integer::trace`'s; the reference checks the ray's
+//! own lane. Small cubes exhaustively, random trees to depth 14 with the
+//! hard rays, the structural scenes, generic rays, the 48 symmetries.
+
+mod suites;
+
+use octree_core::Form;
+use octree_trace::testing::{aimed_ray, compare, hard_rays, packet_trace, random_ray, random_tree};
+use octree_trace::{IndexRay, PACKET_LANES, Stats, reference, trace, trace_packet};
+use suites::Slopes;
+
+#[test]
+fn depth1_all_masks_every_main_axis_and_direction() {
+    for main in 0..3 {
+        for positive in [true, false] {
+            suites::depth1_all_masks(packet_trace, main, positive, Slopes::Main).assert_clean();
+        }
+    }
+}
+
+#[test]
+fn depth1_all_masks_steep_lines() {
+    for main in 0..3 {
+        suites::depth1_all_masks(packet_trace, main, true, Slopes::Steep).assert_clean();
+    }
+}
+
+#[test]
+fn depth2_random_trees_full_window() {
+    suites::small_random_trees(packet_trace, 2, 0..3, 1).assert_clean();
+}
+
+#[test]
+fn hard_rays_in_random_trees() {
+    suites::hard_rays_in_random_trees(packet_trace, &[1, 2, 3, 5, 9, 12, 14]).assert_clean();
+}
+
+#[test]
+fn hard_rays_in_structural_trees() {
+    suites::hard_rays_in_structural_trees(packet_trace, &[1, 3, 9, 14]).assert_clean();
+}
+
+#[test]
+fn generic_rays() {
+    suites::generic_rays(packet_trace, &[4, 9, 14], 400).assert_clean();
+}
+
+#[test]
+fn all_48_symmetries_on_generic_rays() {
+    let res = suites::all_symmetries_generic(packet_trace, 60);
+    res.transformed.assert_clean();
+    res.metamorphic.assert_clean();
+}
+
+/// Random trees of every depth 0 to 14, both forms; random, aimed and hard
+/// rays in packets of eight as they come (mixed set-ups, starts inside and
+/// outside the cube): every lane the reference's hit and the single walk's
+/// counters.
+#[test]
+fn random_scenes_in_mixed_packets() {
+    for depth in 0..=14u8 {
+        for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
+            let seed = 1000 + 2 * depth as u64 + k as u64;
+            let tree = random_tree(seed, depth, 0.4, form);
+            let hard = hard_rays(depth);
+            let rays: Vec<IndexRay> = (0..200)
+                .map(|s| random_ray(seed * 7919 + s, depth))
+                .chain((0..200).map(|s| aimed_ray(seed * 104_729 + s, &tree)))
+                .chain(hard.iter().step_by(7).copied())
+                .collect();
+            let mut hits = vec![None; rays.len()];
+            let mut stats = vec![Stats::default(); rays.len()];
+            trace_packet(&tree, &rays, &mut hits, &mut stats);
+            for (i, ray) in rays.iter().enumerate() {
+                let mut s = Stats::default();
+                assert_eq!(
+                    hits[i],
+                    trace(&tree, ray, &mut s),
+                    "depth {depth} {form:?} ray {i}: {ray:?}"
+                );
+                assert_eq!(stats[i], s, "depth {depth} {form:?} ray {i}: counters");
+                compare(ray, reference::trace(&tree, ray), hits[i])
+                    .unwrap_or_else(|m| panic!("depth {depth} {form:?}: {m}"));
+            }
+            assert!(rays.len() > PACKET_LANES);
+        }
+    }
+}
