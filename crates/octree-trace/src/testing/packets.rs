@@ -13,7 +13,7 @@ use crate::{Hit, IndexRay, ONE, PACKET_LANES, Stats, trace, trace_packet};
 /// (mostly the same set-up, so that they walk with it), one of them reversed
 /// (another set-up, traced in its own packet).
 pub fn packet_around(ray: &IndexRay, seed: u64) -> ([IndexRay; PACKET_LANES], usize) {
-    let mut rng = SplitMix64::new(seed ^ 0x5eed_0f_9ac4e7);
+    let mut rng = SplitMix64::new(seed ^ 0x5eed_0f9a_c4e7);
     let (lower, upper) = ray.planes();
     let me = (seed % PACKET_LANES as u64) as usize;
     let steps = [0, 1, -1, ONE / 2, -ONE / 2, 3 * ONE, -3 * ONE, ONE * 37];
