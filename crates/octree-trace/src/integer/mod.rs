@@ -420,19 +420,24 @@ fn resume<M: Mode>(tree: &Tree, ray: &IndexRay, mode: M, at: &Resume<'_>, stats:
         // the earlier ones lie before P, and that one was walked one level
         // deeper (or is P's own empty cell at the deepest level; a leaf
         // there is not skipped).
+        // In ray order the crossed children after the skipped one are those
+        // with higher local halves (`Setup::later`).
         let deepest_leaf = k + 1 == levels && skip < 8 && n.leaf_mask() & (1 << skip) != 0;
-        let mut skipping = skip < 8 && state & (1 << skip) != 0 && !deepest_leaf;
-        let ord = child_order(state, setup.octant);
+        let skipping = skip < 8 && state & (1 << skip) != 0 && !deepest_leaf;
+        let mut todo = state & n.child_mask();
+        if skipping {
+            todo &= setup.later[skip as usize];
+        }
+        debug_assert!(
+            child_order(state, setup.octant).chain,
+            "state byte {state:#010b} is not a chain"
+        );
         let cell = at.cells[k];
-        for &c in ord.children() {
-            if skipping {
-                skipping = c != skip;
-                continue;
-            }
+        let mut list = setup.order[todo as usize];
+        while list != 0 {
+            let c = (list & 7) as u8;
+            list >>= 8;
             let bit = 1u8 << c;
-            if n.child_mask() & bit == 0 {
-                continue;
-            }
             let cc = M::cell(cell.child(c));
             let hit = if n.leaf_mask() & bit != 0 {
                 w.take(&n, c, cc, k)

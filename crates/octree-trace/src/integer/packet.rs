@@ -258,7 +258,7 @@ mod tests {
     #[test]
     fn lanes_of_gathers_one_bit_per_byte() {
         let live = 0x80_00_01_ff_00_03_00_05u64;
-        assert_eq!(lanes_of(live, 0), 0b0001_0101);
+        assert_eq!(lanes_of(live, 0), 0b0011_0101);
         assert_eq!(lanes_of(live, 1), 0b0001_0100);
         assert_eq!(lanes_of(live, 7), 0b1001_0000);
         assert_eq!(union(live), 0xff);

@@ -42,6 +42,9 @@ pub(super) struct Setup {
     /// bits: ascending bits are an order every ray of this setup crosses
     /// children in (the packet walk's order for a union of chains).
     pub(super) to_local: [u8; 256],
+    /// Child `c` -> the children (original bits) whose local halves exceed
+    /// `c`'s: on any ray of this setup, the crossed children after `c`.
+    pub(super) later: [u8; 8],
     /// 1 when the upper-left corner test of a `uv` quarter admits equality
     /// (`u`'s lower bound and `v`'s upper bound both closed: `!mu && mv`).
     pub(super) closed_ul: i64,
@@ -229,6 +232,18 @@ impl Setup {
             }
             set += 1;
         }
+        let mut later = [0u8; 8];
+        let mut c = 0;
+        while c < 8 {
+            let mut d = 0;
+            while d < 8 {
+                if halves[d] > halves[c] {
+                    later[c] |= 1 << d;
+                }
+                d += 1;
+            }
+            c += 1;
+        }
         Setup {
             axes,
             mirror,
@@ -240,6 +255,7 @@ impl Setup {
             uv_children,
             child_of,
             to_local,
+            later,
             closed_ul: (!mirror[0] && mirror[1]) as i64,
             closed_lr: (mirror[0] && !mirror[1]) as i64,
         }
