@@ -20,9 +20,9 @@
 //!
 //! Not here: threads and timing (see `render`), shading rules (see `shade`).
 
-use octree_core::{ROOT_EDGE, Tree};
+use octree_core::{CellBox, NodeKind, ROOT_EDGE, Tree};
 use octree_trace::surface::Refine;
-use octree_trace::{Hit, IndexRay, Resume, Stats, WorldRay};
+use octree_trace::{Hit, IndexRay, LeafFilter, Resume, Stats, WorldRay};
 
 use crate::camera::Camera;
 use crate::math::slab_entry;
@@ -376,7 +376,7 @@ impl<'a> FrameContext<'a> {
         }
     }
 
-    fn refine(&self, ray: &IndexRay) -> Option<Refine<'a>> {
+    pub(crate) fn refine(&self, ray: &IndexRay) -> Option<Refine<'a>> {
         if self.surface {
             Refine::new(self.tree, ray)
         } else {
@@ -525,6 +525,14 @@ pub trait Schedule: Sync {
 
 /// Full tracing: every pixel traced from the root. The reference every other
 /// schedule is compared against.
+///
+/// The pixels go in packets of 4 x 2 ([`octree_trace::trace_packet`], with
+/// each ray's surface-plane filter when hits are refined:
+/// `trace_packet_with`): the rays share node loads and the child loop, and
+/// each gets the hit and node count its single trace gets, so the image and
+/// the statistics are those of tracing pixel by pixel. Measured on iso512
+/// at 1600x1200, one thread (`examples/frame.rs`, interleaved runs): 0.565 s
+/// pixel by pixel, 0.529 s in packets.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FullSchedule;
 
@@ -535,15 +543,6 @@ impl Schedule for FullSchedule {
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
         let rays = ctx.tile_rays(tile);
-        if ctx.surface() {
-            for py in tile.y0..tile.y0 + tile.height {
-                for px in tile.x0..tile.x0 + tile.width {
-                    let res = ctx.trace_pixel_ray(rays.pixel_ray(px, py));
-                    out.put(ctx, px, py, &res, Provenance::Traced);
-                }
-            }
-            return;
-        }
         let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
         for by in (tile.y0..ye).step_by(PACKET_ROWS as usize) {
             for bx in (tile.x0..xe).step_by(PACKET_COLS as usize) {
@@ -556,6 +555,18 @@ impl Schedule for FullSchedule {
                 );
             }
         }
+    }
+}
+
+/// A pixel's leaf filter in a packet: its ray's surface-plane test, or none
+/// (every leaf is the hit).
+#[derive(Default)]
+struct OnPlanes<'a>(Option<Refine<'a>>);
+
+impl LeafFilter for OnPlanes<'_> {
+    #[inline]
+    fn accept(&mut self, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
+        self.0.as_mut().is_none_or(|r| r.accept(leaf, kind, cell))
     }
 }
 
@@ -586,7 +597,26 @@ fn trace_block(ctx: &FrameContext<'_>, rays: &TileRays<'_>, out: &mut TileOut, l
     }
     let mut hits = [None; N];
     let mut stats = [Stats::default(); N];
-    octree_trace::trace_packet(ctx.tree(), &index[..k], &mut hits[..k], &mut stats[..k]);
+    if ctx.surface() {
+        let mut planes: [OnPlanes<'_>; N] = Default::default();
+        for (p, r) in planes.iter_mut().zip(&index[..k]) {
+            *p = OnPlanes(ctx.refine(r));
+        }
+        octree_trace::trace_packet_with(
+            ctx.tree(),
+            &index[..k],
+            &mut planes[..k],
+            &mut hits[..k],
+            &mut stats[..k],
+        );
+        for (h, p) in hits.iter_mut().zip(&planes[..k]) {
+            if let (Some(hit), Some(r)) = (h.as_mut(), &p.0) {
+                *hit = r.apply(*hit);
+            }
+        }
+    } else {
+        octree_trace::trace_packet(ctx.tree(), &index[..k], &mut hits[..k], &mut stats[..k]);
+    }
     let mut res: [(Option<Hit>, Stats); N] = [(None, Stats::default()); N];
     for i in 0..k {
         res[lane[i]] = (hits[i], stats[i]);

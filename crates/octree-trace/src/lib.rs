@@ -3,7 +3,9 @@
 //! Exact integer ray traversal of octrees: the paper's discrete ray casting
 //! (main direction, state byte from three projections, child order from a
 //! table), one walk generic over what stops it (first hit, a leaf filter,
-//! level of detail, a resume point), the sub-voxel surface test as a leaf
+//! level of detail, a resume point), a packet walk that takes up to eight
+//! rays of one set-up down the tree together with each ray's own answer
+//! (`trace_packet`, for primary rays), the sub-voxel surface test as a leaf
 //! filter (`surface`, float, on the exact walk's candidate leaves), a float
 //! parametric traversal as the classic baseline, and an exact brute-force
 //! reference for tests (feature `reference`).
@@ -30,6 +32,6 @@ pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
 pub use integer::{BoxRay, LeafFilter, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
-pub use integer::{PACKET_LANES, trace_packet};
+pub use integer::{PACKET_LANES, trace_packet, trace_packet_with};
 pub use integer::{Resume, trace_from_with, trace_path_with, trace_resume, trace_resume_with, trace_with};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

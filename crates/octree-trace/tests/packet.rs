@@ -8,9 +8,11 @@
 
 mod suites;
 
-use octree_core::Form;
+use octree_core::{CellBox, Form, NodeKind};
 use octree_trace::testing::{aimed_ray, compare, hard_rays, packet_trace, random_ray, random_tree};
-use octree_trace::{IndexRay, PACKET_LANES, Stats, reference, trace, trace_packet};
+use octree_trace::{
+    IndexRay, LeafFilter, PACKET_LANES, Stats, reference, trace, trace_packet, trace_packet_with, trace_with,
+};
 use suites::Slopes;
 
 #[test]
@@ -87,6 +89,64 @@ fn random_scenes_in_mixed_packets() {
                     .unwrap_or_else(|m| panic!("depth {depth} {form:?}: {m}"));
             }
             assert!(rays.len() > PACKET_LANES);
+        }
+    }
+}
+
+/// A filter that rejects the leaves whose index falls in one residue class
+/// (a different one per lane), counting what it was asked.
+#[derive(Clone, Copy)]
+struct Reject {
+    modulus: u32,
+    class: u32,
+    asked: u32,
+}
+
+impl LeafFilter for Reject {
+    fn accept(&mut self, leaf: u32, _: NodeKind, cell: CellBox) -> bool {
+        self.asked += 1;
+        (leaf + cell.depth() as u32) % self.modulus != self.class
+    }
+}
+
+/// The filtered packet walk: each lane's hit is `trace_with`'s with the
+/// same filter (a rejected leaf is passed, the lane goes on behind it), and
+/// each filter is asked about the same leaves in the same number.
+#[test]
+fn filtered_packets_equal_the_filtered_single_walk() {
+    for depth in [1u8, 2, 4, 7, 9, 12, 14] {
+        for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
+            let seed = 5000 + 2 * depth as u64 + k as u64;
+            let tree = random_tree(seed, depth, 0.5, form);
+            let hard = hard_rays(depth);
+            let rays: Vec<IndexRay> = (0..160)
+                .map(|s| aimed_ray(seed * 31 + s, &tree))
+                .chain((0..80).map(|s| random_ray(seed * 17 + s, depth)))
+                .chain(hard.iter().step_by(11).copied())
+                .collect();
+            let filter = |i: usize| Reject {
+                modulus: 2 + (i % 3) as u32,
+                class: (i % 2) as u32,
+                asked: 0,
+            };
+            for chunk in (0..rays.len()).collect::<Vec<_>>().chunks(PACKET_LANES) {
+                let lane_rays: Vec<IndexRay> = chunk.iter().map(|&i| rays[i]).collect();
+                let mut filters: Vec<Reject> = chunk.iter().map(|&i| filter(i)).collect();
+                let mut hits = vec![None; chunk.len()];
+                let mut stats = vec![Stats::default(); chunk.len()];
+                trace_packet_with(&tree, &lane_rays, &mut filters, &mut hits, &mut stats);
+                for (j, &i) in chunk.iter().enumerate() {
+                    let mut f = filter(i);
+                    let mut s = Stats::default();
+                    let single = trace_with(&tree, &rays[i], &mut f, &mut s);
+                    assert_eq!(hits[j], single, "depth {depth} {form:?} ray {i}: {:?}", rays[i]);
+                    assert_eq!(stats[j], s, "depth {depth} {form:?} ray {i}: counters");
+                    assert_eq!(
+                        filters[j].asked, f.asked,
+                        "depth {depth} {form:?} ray {i}: leaves asked"
+                    );
+                }
+            }
         }
     }
 }

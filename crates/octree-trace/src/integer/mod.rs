@@ -115,7 +115,7 @@ mod lod;
 pub(crate) use entry::entry_t;
 use entry::make_hit;
 pub use lod::{Lod, LodHit, LodTarget, trace_lod};
-pub use packet::{PACKET_LANES, trace_packet};
+pub use packet::{PACKET_LANES, trace_packet, trace_packet_with};
 use seg::{ClipSeg, parent_seg};
 use setup::Setup;
 use walk::{First, Mode, Walker};

@@ -25,14 +25,27 @@
 //! other than the packet's, a root that is not a node) are traced alone with
 //! [`super::trace`]: the same answer.
 //!
-//! Measured (`examples/frame.rs`, iso512, 1600x1200, one thread, 4x2-pixel
-//! packets, interleaved runs): see `docs/BENCHMARKS.md` and the commit.
+//! # Measured
+//! `octree-render`'s `examples/frame.rs` on the iso512 tree, 1600x1200, one
+//! thread, best of 5, interleaved with the build before (2-core VM):
+//! - full tracing pixel by pixel 0.565 s, in 4x2-pixel packets 0.529 s
+//!   (-6 %); nodes per pixel unchanged (9.77), images byte-identical.
+//!   Callgrind: 3,163 -> 3,030 instructions per pixel for the whole frame
+//!   (the effective-ray count included, the tree's loading subtracted).
+//!   What is left is each lane's own arithmetic: its state byte
+//!   (`Setup::state_fast`, ~108 instructions, about 10 per ray) and child
+//!   segment, which no packet can share without giving up exactness (the
+//!   lanes' fixed-point lines do not meet in one eye, so a box crossed by
+//!   the packet's corner rays is not proven crossed by the others).
+//! - the exact schedule with its resumed rays replaced by packets from the
+//!   root (cones still culling): 0.411 s against 0.365 s resumed one by one,
+//!   so the exact schedule keeps resuming.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
 use super::seg::{Seg, child_seg};
 use super::setup::{POPCOUNT, Setup};
-use super::{BRANCH, NO_CLIP, make_hit};
+use super::{BRANCH, LeafFilter, NO_CLIP, make_hit};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -77,6 +90,46 @@ static SPREAD: [u64; 256] = {
 
 const ZERO: Seg = Seg { a: [0; 2], b: [0; 2] };
 
+/// What the lanes do at a leaf: take it ([`Plain`]) or ask their own
+/// filters ([`Filters`]); a lane whose filter rejects the leaf goes on
+/// behind it, as the filtered single walk does.
+trait Lanes {
+    /// Whether [`Lanes::accept`] is asked at all.
+    const TESTS_LEAVES: bool;
+    /// Whether lane `l` takes `leaf` (in `cell`) as its hit.
+    fn accept(&mut self, l: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool;
+    /// The single walk for a ray the packet does not take.
+    fn alone(&mut self, l: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit>;
+}
+
+/// Every leaf met is the hit.
+struct Plain;
+
+impl Lanes for Plain {
+    const TESTS_LEAVES: bool = false;
+    #[inline(always)]
+    fn accept(&mut self, _: usize, _: u32, _: NodeKind, _: CellBox) -> bool {
+        true
+    }
+    fn alone(&mut self, _: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
+        super::trace(tree, ray, stats)
+    }
+}
+
+/// One [`LeafFilter`] per lane.
+struct Filters<'f, F>(&'f mut [F]);
+
+impl<F: LeafFilter> Lanes for Filters<'_, F> {
+    const TESTS_LEAVES: bool = true;
+    #[inline(always)]
+    fn accept(&mut self, l: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
+        self.0[l].accept(leaf, kind, cell)
+    }
+    fn alone(&mut self, l: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
+        super::trace_with(tree, ray, &mut self.0[l], stats)
+    }
+}
+
 /// The packet's walk state: per lane its node count and, on a hit, the
 /// leaf and the child taken at each depth.
 struct Packet<'a> {
@@ -97,13 +150,42 @@ struct Packet<'a> {
 /// # Panics
 /// If `hits` or `stats` differ from `rays` in length.
 pub fn trace_packet(tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
+    packets(tree, rays, &mut Plain, hits, stats);
+}
+
+/// As [`trace_packet`], each ray's hit being the first leaf its own filter
+/// (`filters[i]` for `rays[i]`) accepts: [`super::trace_with`]'s hit.
+///
+/// # Panics
+/// If `filters`, `hits` or `stats` differ from `rays` in length.
+pub fn trace_packet_with<F: LeafFilter>(
+    tree: &Tree,
+    rays: &[IndexRay],
+    filters: &mut [F],
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
+    assert_eq!(filters.len(), rays.len(), "one filter per ray");
+    for (((rays, filters), hits), stats) in rays
+        .chunks(PACKET_LANES)
+        .zip(filters.chunks_mut(PACKET_LANES))
+        .zip(hits.chunks_mut(PACKET_LANES))
+        .zip(stats.chunks_mut(PACKET_LANES))
+    {
+        packets(tree, rays, &mut Filters(filters), hits, stats);
+    }
+}
+
+/// The rays in chunks of eight, with `lanes`' leaf rule (for [`Filters`],
+/// `rays` is at most one chunk, as its filters are indexed by lane).
+fn packets<L: Lanes>(tree: &Tree, rays: &[IndexRay], lanes: &mut L, hits: &mut [Option<Hit>], stats: &mut [Stats]) {
     assert!(
         hits.len() == rays.len() && stats.len() == rays.len(),
         "one hit and one counter per ray"
     );
     let Child::Node(root) = tree.root_child() else {
-        for ((r, h), s) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()) {
-            *h = super::trace(tree, r, s);
+        for (l, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
+            *h = lanes.alone(l, tree, r, s);
         }
         return;
     };
@@ -112,12 +194,19 @@ pub fn trace_packet(tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], st
         .zip(hits.chunks_mut(PACKET_LANES))
         .zip(stats.chunks_mut(PACKET_LANES))
     {
-        chunk(tree, root, rays, hits, stats);
+        chunk(tree, root, rays, lanes, hits, stats);
     }
 }
 
 /// One chunk of at most eight rays: packets by set-up, the rest alone.
-fn chunk(tree: &Tree, root: u32, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
+fn chunk<L: Lanes>(
+    tree: &Tree,
+    root: u32,
+    rays: &[IndexRay],
+    lanes: &mut L,
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
     let mut segs = [ZERO; PACKET_LANES];
     let mut setups: [Option<&'static Setup>; PACKET_LANES] = [None; PACKET_LANES];
     for (l, ray) in rays.iter().enumerate() {
@@ -128,7 +217,7 @@ fn chunk(tree: &Tree, root: u32, rays: &[IndexRay], hits: &mut [Option<Hit>], st
         let setup = Setup::new(ray);
         let seg = setup.root_seg(ray);
         if seg.wo != NO_CLIP {
-            hits[l] = super::trace(tree, ray, &mut stats[l]);
+            hits[l] = lanes.alone(l, tree, ray, &mut stats[l]);
             continue;
         }
         segs[l] = seg.seg;
@@ -152,11 +241,11 @@ fn chunk(tree: &Tree, root: u32, rays: &[IndexRay], hits: &mut [Option<Hit>], st
             leaf: [0; PACKET_LANES],
             kind: [NodeKind::BoundaryVoxel; PACKET_LANES],
         };
-        let mut lanes = 0u8;
+        let mut group = 0u8;
         let mut live = 0u64;
         for l in first..rays.len() {
             if todo & (1 << l) != 0 && setups[l].is_some_and(|s| std::ptr::eq(s, setup)) {
-                lanes |= 1 << l;
+                group |= 1 << l;
                 // The root's state, then its visit (as `trace`: a ray that
                 // crosses no child of the root visits nothing).
                 let st = setup.state_fast(&segs[l]);
@@ -166,9 +255,13 @@ fn chunk(tree: &Tree, root: u32, rays: &[IndexRay], hits: &mut [Option<Hit>], st
                 }
             }
         }
-        todo &= !lanes;
-        let hit = if live != 0 { walk(&mut p, n, &segs, live, 0) } else { 0 };
-        let mut m = lanes;
+        todo &= !group;
+        let hit = if live != 0 {
+            walk(&mut p, lanes, n, CellBox::ROOT, &segs, live, 0)
+        } else {
+            0
+        };
+        let mut m = group;
         while m != 0 {
             let l = m.trailing_zeros() as usize;
             m &= m - 1;
@@ -188,21 +281,43 @@ fn chunk(tree: &Tree, root: u32, rays: &[IndexRay], hits: &mut [Option<Hit>], st
 /// Walk below `n` (at `depth`) for the lanes with a byte in `live` (each
 /// lane's crossed non-empty children; the lanes' rays in `n`'s box in
 /// `segs`). Returns the lanes that hit below `n`.
-fn walk(p: &mut Packet<'_>, n: Node, segs: &[Seg; PACKET_LANES], mut live: u64, depth: usize) -> u8 {
+#[allow(clippy::too_many_arguments)] // Private; the arguments are one level's whole state.
+fn walk<L: Lanes>(
+    p: &mut Packet<'_>,
+    lanes: &mut L,
+    n: Node,
+    cell: CellBox,
+    segs: &[Seg; PACKET_LANES],
+    mut live: u64,
+    depth: usize,
+) -> u8 {
     let mut hit = 0u8;
     let mut order = p.setup.to_local[union(live) as usize];
     while order != 0 {
         let h = order.trailing_zeros() as u8;
         order &= order - 1;
         let c = p.setup.child_of[h as usize];
-        let lanes = lanes_of(live, c);
-        if lanes == 0 {
+        let crossing = lanes_of(live, c);
+        if crossing == 0 {
             continue;
         }
         let bit = 1u8 << c;
+        // The cell is carried only for filters (and the same for every lane).
+        let cc = if L::TESTS_LEAVES { cell.child(c) } else { cell };
         let done = if n.leaf_mask() & bit != 0 {
+            let mut taken = crossing;
             if let Child::Leaf { leaf, kind } = n.child(c) {
-                let mut m = lanes;
+                if L::TESTS_LEAVES {
+                    let mut m = crossing;
+                    while m != 0 {
+                        let l = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        if !lanes.accept(l, leaf, kind, cc) {
+                            taken &= !(1 << l);
+                        }
+                    }
+                }
+                let mut m = taken;
                 while m != 0 {
                     let l = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -212,14 +327,14 @@ fn walk(p: &mut Packet<'_>, n: Node, segs: &[Seg; PACKET_LANES], mut live: u64, 
                     p.len[l] = depth as u8 + 1;
                 }
             }
-            lanes
+            taken
         } else {
             let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
             let nj = p.nodes[j as usize];
             let mask = nj.child_mask();
             let mut cs = [ZERO; PACKET_LANES];
             let mut below = 0u64;
-            let mut m = lanes;
+            let mut m = crossing;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
@@ -231,7 +346,7 @@ fn walk(p: &mut Packet<'_>, n: Node, segs: &[Seg; PACKET_LANES], mut live: u64, 
             if below == 0 {
                 continue;
             }
-            let found = walk(p, nj, &cs, below, depth + 1);
+            let found = walk(p, lanes, nj, cc, &cs, below, depth + 1);
             let mut m = found;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;

@@ -8,6 +8,16 @@
 //! compiled loop is the one the walk had before it was made generic
 //! (measured under callgrind on the depth-9 sphere of `examples/profile.rs`:
 //! 3,435 instructions per ray before, 3,442 after).
+//!
+//! Where a frame's time goes (callgrind, iso512 tree, issue 12's camera,
+//! 1600x1200, full tracing one ray at a time, per pixel): 2,256 instructions
+//! in `trace`, of which 1,819 in this walk for 9.77 node visits; the state
+//! byte alone is ~108 instructions a visit (`Setup::state_fast`: six ranks,
+//! two table loads, two products, four sign tests). Tried and measured:
+//! - the parent of leaves handled without recursion: -0.2 %, reverted;
+//! - an explicit stack instead of recursion: slower (see [`walk`]);
+//! - packets of eight primary rays sharing node loads and the child loop
+//!   (`packet.rs`): -6 % on the frame, kept for full tracing.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 use octree_tables::child_order;
