@@ -4,6 +4,8 @@
 //! render pays it. Instructions per pixel are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * width * height)`.
 //! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact] [WIDTH HEIGHT]`
+//! (`CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
+//! iso512's).
 
 use octree_core::Tree;
 use octree_render::{Camera, EXACT_BLOCK, ExactSchedule, FullSchedule, RenderOptions, Schedule, Shading, render};
@@ -22,21 +24,18 @@ fn main() {
         eprintln!("{e}");
         std::process::exit(1)
     });
-    let cam = Camera::new(
-        [1.2162, -0.541747, 1.12735],
-        [0.5, 0.5, 0.32],
-        [0.0, 0.0, 1.0],
-        45.0,
-        w,
-        h,
-    )
-    .expect("camera");
+    // CAM="ex,ey,ez,tx,ty,tz,fov" (z up) for another scene's camera.
+    let c: Vec<f64> = std::env::var("CAM")
+        .map(|s| s.split(',').map(|x| x.trim().parse().expect("CAM: seven numbers")).collect())
+        .unwrap_or_else(|_| vec![1.2162, -0.541747, 1.12735, 0.5, 0.5, 0.32, 45.0]);
+    assert_eq!(c.len(), 7, "CAM: eye, target and vertical fov, seven numbers");
+    let cam = Camera::new([c[0], c[1], c[2]], [c[3], c[4], c[5]], [0.0, 0.0, 1.0], c[6], w, h).expect("camera");
     let sh = Shading::default();
     let full = FullSchedule;
     let exact = ExactSchedule::new(EXACT_BLOCK);
     let s: &dyn Schedule = if which == "exact" { &exact } else { &full };
     let o = RenderOptions {
-        threads: 1,
+        threads: std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
         ..Default::default()
     };
     let mut best = f64::INFINITY;

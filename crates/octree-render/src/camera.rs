@@ -227,6 +227,21 @@ impl Camera {
         unit(self.forward + self.right * sx + self.up_ortho * sy).to_array()
     }
 
+    /// `forward + right * sx`: the part of [`Camera::ray_at`]'s direction
+    /// that depends on the column only (the same sum, so
+    /// [`Camera::ray_at_column`] gives `ray_at`'s ray bit for bit).
+    #[inline]
+    pub(crate) fn column(&self, sx: f64) -> DVec3 {
+        self.forward + self.right * sx
+    }
+
+    /// [`Camera::ray_at`] from [`Camera::column`]`(sx)`.
+    #[inline]
+    pub(crate) fn ray_at_column(&self, column: DVec3, sy: f64) -> WorldRay {
+        let d = unit(column + self.up_ortho * sy).to_array();
+        WorldRay::new(self.eye.to_array(), d).expect("camera invariants give a finite eye and a unit direction")
+    }
+
     /// The primary ray at screen coordinates `(sx, sy)` ([`Camera::screen_x`]
     /// of a pixel centre `px + 0.5`, [`Camera::screen_y`] of `py + 0.5`):
     /// [`Camera::ray`] without the two divisions per pixel.

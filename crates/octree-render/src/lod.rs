@@ -134,5 +134,5 @@ pub fn shade_node(
     let base = a.colour(node).unwrap_or(shading.object_colour);
     let n = a.normal(node).unwrap_or_else(|| entry_face_normal(cell, origin, dir));
     let intensity = shading.lights.intensity(n);
-    base.map(|c| (c as f32 * intensity).round().clamp(0.0, 255.0) as u8)
+    base.map(|c| crate::shade::channel(c as f32 * intensity))
 }

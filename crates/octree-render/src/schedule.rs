@@ -418,11 +418,12 @@ impl<'a> FrameContext<'a> {
             x0: tile.x0,
             y0: tile.y0,
             cols: (tile.x0..tile.x0 + tile.width)
-                .map(|px| self.camera.screen_x(px as f64 + 0.5))
+                .map(|px| self.camera.column(self.camera.screen_x(px as f64 + 0.5)))
                 .collect(),
             rows: (tile.y0..tile.y0 + tile.height)
                 .map(|py| self.camera.screen_y(py as f64 + 0.5))
                 .collect(),
+            eye: self.tree.frame().to_integer(self.camera.eye()),
         }
     }
 
@@ -481,8 +482,11 @@ pub struct TileRays<'a> {
     ctx: FrameContext<'a>,
     x0: u32,
     y0: u32,
-    cols: Vec<f64>,
+    /// Per column [`Camera::column`], per row [`Camera::screen_y`].
+    cols: Vec<glam::DVec3>,
     rows: Vec<f64>,
+    /// The eye in the tree's frame.
+    eye: [f64; 3],
 }
 
 impl TileRays<'_> {
@@ -493,12 +497,14 @@ impl TileRays<'_> {
     /// If the pixel lies outside the tile.
     #[inline]
     pub fn pixel_ray(&self, px: u32, py: u32) -> PixelRay {
-        let sx = self.cols[(px - self.x0) as usize];
+        let col = self.cols[(px - self.x0) as usize];
         let sy = self.rows[(py - self.y0) as usize];
-        let world = self.ctx.camera.ray_at(sx, sy);
+        let world = self.ctx.camera.ray_at_column(col, sy);
+        // `WorldRay::to_index` with the eye converted once per tile.
+        let dir = self.ctx.tree.frame().dir_to_integer(world.dir());
         PixelRay {
             world,
-            index: world.to_index(self.ctx.tree.frame()).ok(),
+            index: IndexRay::from_float(self.eye, dir).ok(),
         }
     }
 }

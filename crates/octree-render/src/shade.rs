@@ -97,8 +97,25 @@ impl Shading {
                 self.lights.intensity(n)
             }
         };
-        base.map(|c| (c as f32 * intensity).round().clamp(0.0, 255.0) as u8)
+        base.map(|c| channel(c as f32 * intensity))
     }
+}
+
+/// `x.round().clamp(0.0, 255.0) as u8` (half away from zero; NaN and
+/// negatives give 0) without the library call `round` is on baseline
+/// x86-64: three per shaded pixel, measured at about 110 instructions per
+/// hit (callgrind, iso512). Truncation, then the exact fraction decides
+/// (`x - trunc(x)` is exact below 2^24).
+#[inline]
+pub(crate) fn channel(x: f32) -> u8 {
+    if !(x > 0.0) {
+        return 0;
+    }
+    if x >= 255.0 {
+        return 255;
+    }
+    let t = x as u32;
+    (t + (x - t as f32 >= 0.5) as u32) as u8
 }
 
 /// The normal of a leaf without a stored one: for a boundary term, its face
@@ -173,6 +190,28 @@ pub fn entry_face_normal(cell: &CellBox, origin: [f64; 3], dir: [f64; 3]) -> [f3
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn channel_equals_round_clamp() {
+        let reference = |x: f32| x.round().clamp(0.0, 255.0) as u8;
+        let mut vals = vec![0.0f32, -0.0, 0.5, -0.5, 254.5, 255.0, 255.5, 300.0, -3.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
+        // Every half-integer and its neighbours, and a dense sweep.
+        for k in -2..=300 {
+            let h = k as f32 + 0.5;
+            vals.extend([h, f32::from_bits(h.to_bits() - 1), f32::from_bits(h.to_bits() + 1), k as f32]);
+        }
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..2_000_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            vals.push((x >> 40) as f32 / (1u64 << 24) as f32 * 300.0 - 20.0);
+        }
+        for v in vals {
+            assert_eq!(channel(v), reference(v), "channel({v})");
+        }
+    }
+
 
     #[test]
     fn entry_face_is_the_last_slab_entered() {

@@ -67,13 +67,14 @@ impl WorldRay {
     /// See [`RayError`].
     #[inline]
     pub fn new(origin: [f64; 3], dir: [f64; 3]) -> Result<WorldRay, RayError> {
-        if origin.iter().any(|c| !c.is_finite()) {
+        // Written out (no iterator chains): this runs once per pixel.
+        if !(origin[0].is_finite() & origin[1].is_finite() & origin[2].is_finite()) {
             return Err(RayError::NonFiniteOrigin);
         }
-        if dir.iter().any(|c| !c.is_finite()) {
+        if !(dir[0].is_finite() & dir[1].is_finite() & dir[2].is_finite()) {
             return Err(RayError::NonFiniteDirection);
         }
-        if dir.iter().all(|&c| c == 0.0) {
+        if (dir[0] == 0.0) & (dir[1] == 0.0) & (dir[2] == 0.0) {
             return Err(RayError::ZeroDirection);
         }
         // Adding 0.0 turns -0.0 into +0.0 and leaves everything else alone.
@@ -109,11 +110,7 @@ impl WorldRay {
     #[inline]
     pub fn to_index(&self, frame: &Frame) -> Result<IndexRay, RayError> {
         let (o, d) = self.in_frame(frame);
-        // Scaling a valid ray can only overflow or underflow.
-        if o.iter().chain(d.iter()).any(|c| !c.is_finite()) || d.iter().all(|&c| c == 0.0) {
-            return IndexRay::from_float(o, d);
-        }
-        IndexRay::from_valid(o.map(|c| c + 0.0), d.map(|c| c + 0.0))
+        IndexRay::from_float(o, d)
     }
 }
 
@@ -192,7 +189,8 @@ impl IndexRay {
         // after rounding, i.e. at `lim + 0.5` or more.
         let fix = |x: f64| {
             let x = x * ONE as f64;
-            let miss = x.is_nan() || x.abs() >= lim + 0.5;
+            // NaN compares false: a miss.
+            let miss = !(x.abs() < lim + 0.5);
             (round_i64(x.clamp(-lim, lim)), miss)
         };
         let pts = [
@@ -201,7 +199,7 @@ impl IndexRay {
             fix(o[u] + d[u] * s1),
             fix(o[v] + d[v] * s1),
         ];
-        let misses = pts.iter().any(|p| p.1);
+        let misses = pts[0].1 | pts[1].1 | pts[2].1 | pts[3].1;
         // The start matters only when the line meets the cube behind the
         // origin; when even a slightly widened cube lies wholly ahead (or
         // off the line), the whole line traces the same cells and the
@@ -211,12 +209,7 @@ impl IndexRay {
         } else {
             None
         };
-        let mut octant = 0u8;
-        for (axis, &c) in d.iter().enumerate() {
-            if c < 0.0 {
-                octant |= 1 << (2 - axis);
-            }
-        }
+        let octant = ((d[0] < 0.0) as u8) << 2 | ((d[1] < 0.0) as u8) << 1 | (d[2] < 0.0) as u8;
         let mut r = IndexRay {
             main: m as u8,
             octant,
@@ -274,12 +267,8 @@ impl IndexRay {
 
     #[inline]
     fn in_range(&self) -> bool {
-        let lo = -ROOT_TICKS;
-        let hi = 2 * ROOT_TICKS;
-        self.lower
-            .iter()
-            .chain(self.upper.iter())
-            .all(|&c| (lo..=hi).contains(&c))
+        let ok = |c: i64| (-ROOT_TICKS..=2 * ROOT_TICKS).contains(&c);
+        ok(self.lower[0]) & ok(self.lower[1]) & ok(self.upper[0]) & ok(self.upper[1])
     }
 
     /// Main axis (0 = X, 1 = Y, 2 = Z).
