@@ -136,16 +136,149 @@ impl<'a> Locator<'a> {
         })
     }
 
+    /// Locate `p` for a ray that enters the cube just before it: the
+    /// caller guarantees that every point of the (fixed-point) ray inside
+    /// the root cube before `p` lies within `spread[a]` of `p` on each axis
+    /// `a` (`spread` covers the fixed-point rounding too). No certificate is
+    /// needed then: at the depths whose split planes stay clear of that box
+    /// around `p`, every such point lies in the child holding `p`, so no
+    /// earlier child is crossed at all, and the branch is cut at the first
+    /// depth with a split plane inside it, where the resume walks every
+    /// crossed child (its box holds all of those points). `None` when `p` is
+    /// not inside the root cube by more than `inset`, or the root is not a
+    /// node.
+    pub fn resume_near_entry(&mut self, p: [f64; 3], spread: [f64; 3], inset: f64) -> Option<Resume<'_>> {
+        let edge = ROOT_EDGE as f64;
+        if self.len == 0 || !p.iter().all(|&x| x > inset && x < edge - inset) {
+            return None;
+        }
+        let q = p.map(|x| x as u32);
+        self.locate(q);
+        // The coarsest split plane in [x - s, x + s]: the highest bit in
+        // which the integer cells of the two ends differ (an end on a plane
+        // counts as crossing it: the cells are taken after flooring).
+        let mut robust = MAX_DEPTH as usize;
+        for a in 0..3 {
+            let lo = (p[a] - spread[a]).max(0.0) as u32;
+            let hi = ((p[a] + spread[a]).min(edge - 1.0)) as u32;
+            let diff = lo ^ hi;
+            if diff != 0 {
+                let bit = 31 - diff.leading_zeros() as usize;
+                robust = robust.min(MAX_DEPTH as usize - 1 - bit.min(MAX_DEPTH as usize - 1));
+            }
+        }
+        let len = self.len.min(robust + 1);
+        Some(Resume {
+            nodes: &self.nodes[..len],
+            cells: &self.cells[..len],
+            point: q,
+            robust,
+        })
+    }
+
     /// Node loads so far.
     pub fn steps(&self) -> u64 {
         self.steps
     }
 }
 
+/// For the ray `eye + t u` (integer frame, `u` unit), a point `P` just
+/// inside the root cube after the ray enters it, and the spread around `P`
+/// (per axis) that holds every point of the fixed-point ray inside the cube
+/// before `P` ([`Locator::resume_near_entry`]'s premise). `None` when the
+/// ray misses the cube. The entry face is the axis whose slab the ray
+/// enters last; `P` lies `4 * MARGIN` inside it along that axis, so every
+/// earlier point inside the cube lies within that depth of the face, and
+/// along the line within it times the slope on each other axis; the
+/// fixed-point line's offset (half a tick, far below `MARGIN`) is covered
+/// by two margins more.
+pub fn entry_point(eye: [f64; 3], u: [f64; 3]) -> Option<([f64; 3], [f64; 3])> {
+    let margin = crate::beam::MARGIN;
+    let n = octree_core::ROOT_EDGE as f64;
+    let (mut t_in, mut t_out, mut face) = (0.0f64, f64::INFINITY, None);
+    for a in 0..3 {
+        if u[a] == 0.0 {
+            if !(eye[a] > 0.0 && eye[a] < n) {
+                return None;
+            }
+            continue;
+        }
+        let (x, y) = ((0.0 - eye[a]) / u[a], (n - eye[a]) / u[a]);
+        let (x, y) = if x <= y { (x, y) } else { (y, x) };
+        if x > t_in {
+            t_in = x;
+            face = Some(a);
+        }
+        t_out = t_out.min(y);
+    }
+    // The eye inside the cube (no entry face) is the certificate's case.
+    let a0 = face?;
+    let depth = 4.0 * margin;
+    let t = t_in + depth / u[a0].abs();
+    if t >= t_out {
+        return None;
+    }
+    let p = [0, 1, 2].map(|a| eye[a] + t * u[a]);
+    let along = depth + 2.0 * margin;
+    let spread = [0, 1, 2].map(|a| along * u[a].abs() / u[a0].abs() + 2.0 * margin);
+    Some((p, spread))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use octree_core::{BuildOptions, Form, Frame, Sphere, build};
+    use octree_core::{BuildOptions, Form, Frame, NodeKind, Sphere, build};
+    use octree_trace::testing::tree_from_leaves;
+    use octree_trace::{IndexRay, Stats, trace, trace_resume};
+
+    /// A ray that enters the cube a hair before a split plane, crosses it
+    /// before its point `P` (4 margins in) and has its first hit in the
+    /// voxel it clips before the plane: the resume at the entry finds that
+    /// voxel, because the spread around `P` cuts the branch above the
+    /// plane's depth. Without the spread the voxel is skipped (the test
+    /// shows the spread is needed), and the ray's later hit is returned.
+    #[test]
+    fn resume_near_entry_walks_the_cells_between_entry_and_p() {
+        let n = ROOT_EDGE;
+        let depth = 9;
+        let v = n >> depth; // voxel edge, 32 units
+        let mid = n / 2;
+        let z = 5000 / v * v;
+        // A: the voxel at the +x face just below y = mid; B: one further
+        // along the ray, past the plane.
+        let a = CellBox::from_cell([n / v - 1, mid / v - 1, z / v], depth).expect("cell");
+        let b = CellBox::from_cell([n / v - 40, mid / v + 12, z / v], depth).expect("cell");
+        let tree = tree_from_leaves(
+            depth,
+            Form::Shell,
+            &[(a, NodeKind::BoundaryVoxel), (b, NodeKind::BoundaryVoxel)],
+        );
+        for (eps, slope) in [(0.0005, 0.3), (0.002, 0.9), (0.0001, 0.05)] {
+            let y0 = mid as f64 - eps;
+            let zc = z as f64 + v as f64 / 2.0;
+            // Enter the face x = n at (y0, zc), travelling -x and +y.
+            let len = (1.0f64 + slope * slope).sqrt();
+            let u = [-1.0 / len, slope / len, 0.0];
+            let eye = [n as f64 + 50.0, y0 - 50.0 * slope, zc];
+            let ray = IndexRay::from_float(eye, u).expect("ray");
+            let want = trace(&tree, &ray, &mut Stats::default()).expect("hits A");
+            assert_eq!(want.cell, a, "the fixed-point ray clips A first");
+            let (p, spread) = entry_point(eye, u).expect("enters the cube");
+            assert!(p[1] > mid as f64, "P lies past the plane");
+            let mut loc = Locator::new(&tree);
+            let at = loc
+                .resume_near_entry(p, spread, crate::beam::MARGIN)
+                .expect("P is inside");
+            let got = trace_resume(&tree, &ray, &at, &mut Stats::default());
+            assert_eq!(got, Some(want), "eps {eps} slope {slope}");
+            // Without the spread the branch is not cut: A is skipped.
+            let at0 = loc
+                .resume_near_entry(p, [0.0; 3], crate::beam::MARGIN)
+                .expect("P is inside");
+            let wrong = trace_resume(&tree, &ray, &at0, &mut Stats::default());
+            assert_ne!(wrong.map(|h| h.cell), Some(a), "eps {eps}: the spread is what finds A");
+        }
+    }
 
     /// Brute force: the deepest node whose box holds `q`.
     fn brute(tree: &Tree, q: [u32; 3]) -> usize {

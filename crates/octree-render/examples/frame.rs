@@ -26,7 +26,11 @@ fn main() {
     });
     // CAM="ex,ey,ez,tx,ty,tz,fov" (z up) for another scene's camera.
     let c: Vec<f64> = std::env::var("CAM")
-        .map(|s| s.split(',').map(|x| x.trim().parse().expect("CAM: seven numbers")).collect())
+        .map(|s| {
+            s.split(',')
+                .map(|x| x.trim().parse().expect("CAM: seven numbers"))
+                .collect()
+        })
         .unwrap_or_else(|_| vec![1.2162, -0.541747, 1.12735, 0.5, 0.5, 0.32, 45.0]);
     assert_eq!(c.len(), 7, "CAM: eye, target and vertical fov, seven numbers");
     let cam = Camera::new([c[0], c[1], c[2]], [c[3], c[4], c[5]], [0.0, 0.0, 1.0], c[6], w, h).expect("camera");

@@ -127,12 +127,21 @@ impl Schedule for ExactSchedule {
                         let w = ray.world.dir();
                         let t = (cone.distance_at_depth(w, z) - margin).max(0.0);
                         let p = [0, 1, 2].map(|a| eye[a] + t * w[a]);
-                        let (hit, how) = match loc.resume_at(p, margin) {
+                        let at = match loc.resume_at(p, margin) {
+                            Some(at) => Some(at),
+                            // P outside the cube: the ray's first point
+                            // inside it, a hair in (no certificate needed).
+                            None => match octree_coherence::entry_point(eye, w) {
+                                Some((p, spread)) => loc.resume_near_entry(p, spread, margin),
+                                None => None,
+                            },
+                        };
+                        let (hit, how) = match at {
                             Some(at) => {
                                 out.record_fork_depth(at.nodes.len() - 1);
                                 (ctx.resume_ray(&r, &at, &mut stats), Provenance::Restarted)
                             }
-                            // P outside the cube (or a tree of one leaf).
+                            // A tree of one leaf, or no point near the entry.
                             None => (ctx.trace_ray(&r, &mut stats), Provenance::Traced),
                         };
                         out.put(ctx, px, py, &PixelResult { ray, hit, stats }, how);

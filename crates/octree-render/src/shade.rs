@@ -108,7 +108,7 @@ impl Shading {
 /// (`x - trunc(x)` is exact below 2^24).
 #[inline]
 pub(crate) fn channel(x: f32) -> u8 {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         return 0;
     }
     if x >= 255.0 {
@@ -194,11 +194,29 @@ mod tests {
     #[test]
     fn channel_equals_round_clamp() {
         let reference = |x: f32| x.round().clamp(0.0, 255.0) as u8;
-        let mut vals = vec![0.0f32, -0.0, 0.5, -0.5, 254.5, 255.0, 255.5, 300.0, -3.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
+        let mut vals = vec![
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            254.5,
+            255.0,
+            255.5,
+            300.0,
+            -3.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
         // Every half-integer and its neighbours, and a dense sweep.
         for k in -2..=300 {
             let h = k as f32 + 0.5;
-            vals.extend([h, f32::from_bits(h.to_bits() - 1), f32::from_bits(h.to_bits() + 1), k as f32]);
+            vals.extend([
+                h,
+                f32::from_bits(h.to_bits() - 1),
+                f32::from_bits(h.to_bits() + 1),
+                k as f32,
+            ]);
         }
         let mut x = 0x2545_f491_4f6c_dd1du64;
         for _ in 0..2_000_000 {
@@ -211,7 +229,6 @@ mod tests {
             assert_eq!(channel(v), reference(v), "channel({v})");
         }
     }
-
 
     #[test]
     fn entry_face_is_the_last_slab_entered() {

@@ -114,6 +114,70 @@ fn exact_schedule_equals_full_tracing() {
     }
 }
 
+/// Solids whose boundary voxels lie on the faces of the root cube (the
+/// frame is fitted to them), seen from outside at steep and grazing angles:
+/// where a block's certificate ends before the cube, the exact schedule
+/// resumes each ray just inside its entry face (`resume_near_entry`), not
+/// from the root; it still equals full tracing leaf for leaf.
+#[test]
+fn exact_schedule_at_the_cube_faces_equals_full_tracing() {
+    let slab = BoxSolid {
+        aabb: Aabb::new([-1.0, -1.0, -1.0], [1.0, 1.0, 0.2]),
+        colour: [200, 200, 200],
+    };
+    let post = BoxSolid {
+        aabb: Aabb::new([0.7, -1.0, 0.2], [1.0, -0.4, 1.0]),
+        colour: [200, 40, 40],
+    };
+    let ball = Sphere {
+        centre: [-0.5, 0.3, 0.55],
+        radius: 0.45,
+        colour: [40, 200, 40],
+    };
+    let tree = build(
+        &Union::new(vec![Box::new(slab), Box::new(post), Box::new(ball)]).expect("members"),
+        &opts(7),
+        &|_| {},
+    )
+    .expect("builds");
+    let mut resumed_at_entry = 0;
+    for (eye, target) in [
+        ([4.0, 0.3, 0.5], [0.0, 0.0, 0.0]),
+        ([3.0, -2.5, 1.8], [0.0, 0.0, 0.0]),
+        // Grazing: nearly in the planes of the faces.
+        ([6.0, 1.003, 0.21], [-1.0, 0.98, 0.19]),
+        ([1.0005, -5.0, 0.0], [0.999, 1.0, 0.1]),
+        ([0.2, 0.1, 5.0], [0.0, 0.0, 0.2]),
+        ([-3.0, 3.0, -2.0], [0.3, -0.2, 0.1]),
+    ] {
+        let cam = Camera::new(eye, target, [0.0, 0.0, 1.0], 50.0, 97, 71).expect("camera");
+        let full = frame(&tree, &cam, &FullSchedule, 1);
+        for spacing in [2, 8, 16] {
+            let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), 1);
+            assert_eq!(
+                leaf_mismatches(&full, &exact),
+                0,
+                "{eye:?} exact-{spacing}: leaves differ"
+            );
+            assert_eq!(full.rgb, exact.rgb, "{eye:?} exact-{spacing}: image differs");
+            assert_eq!(full.depth, exact.depth, "{eye:?} exact-{spacing}: depths differ");
+            // Rays traced from the root are (nearly) only those that miss
+            // the cube: a hit is resumed, from a certificate or the entry.
+            let st = &exact.stats;
+            let misses = st.root_traces + st.fork_restarts - st.hits;
+            assert!(
+                st.root_traces <= misses + st.hits / 50,
+                "{eye:?} exact-{spacing}: {} rays from the root, {} resumed, {} hits",
+                st.root_traces,
+                st.fork_restarts,
+                st.hits
+            );
+            resumed_at_entry += st.fork_restarts;
+        }
+    }
+    assert!(resumed_at_entry > 0);
+}
+
 #[test]
 fn thin_pole_fools_the_papers_schedules_and_is_counted() {
     let (tree, cam) = pole_scene();

@@ -189,8 +189,7 @@ impl IndexRay {
         // after rounding, i.e. at `lim + 0.5` or more.
         let fix = |x: f64| {
             let x = x * ONE as f64;
-            // NaN compares false: a miss.
-            let miss = !(x.abs() < lim + 0.5);
+            let miss = x.is_nan() | (x.abs() >= lim + 0.5);
             (round_i64(x.clamp(-lim, lim)), miss)
         };
         let pts = [
