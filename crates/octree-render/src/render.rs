@@ -300,11 +300,31 @@ pub fn render_with_progress(
 
 /// Pixels whose ray meets the scene box (the frame statistics' effective
 /// rays; in parallel, by rows, on the caller's thread pool).
+///
+/// The same test as [`FrameContext::is_effective`] on the same rays, bit for
+/// bit, with the per-column part of each direction and the eye in the frame
+/// computed once (about half the per-pixel work; the count is not part of
+/// the timed frame, but it is of the command's run and of every frame of
+/// the viewer).
 pub fn count_effective(ctx: &FrameContext<'_>) -> u64 {
     let cam = ctx.camera();
+    let frame = ctx.tree().frame();
+    let cols: Vec<glam::DVec3> = (0..cam.width())
+        .map(|px| cam.column(cam.screen_x(px as f64 + 0.5)))
+        .collect();
+    let eye = frame.to_integer(cam.ray_at_column(cols[0], 0.0).origin());
+    let hi = [octree_core::ROOT_EDGE as f64; 3];
     (0..cam.height())
         .into_par_iter()
-        .map(|py| (0..cam.width()).filter(|&px| ctx.is_effective(px, py)).count() as u64)
+        .map(|py| {
+            let sy = cam.screen_y(py as f64 + 0.5);
+            cols.iter()
+                .filter(|&&c| {
+                    let d = frame.dir_to_integer(cam.ray_at_column(c, sy).dir());
+                    crate::math::slab_entry(eye, d, [0.0; 3], hi).is_some()
+                })
+                .count() as u64
+        })
         .sum()
 }
 
@@ -370,6 +390,27 @@ mod tests {
         assert_eq!(s.rays, s.pixels);
         assert!(s.effective_rays > 0 && s.effective_rays <= s.pixels);
         assert!(frames[0].how.iter().all(|&h| h == Provenance::Traced));
+    }
+
+    #[test]
+    fn count_effective_is_the_per_pixel_test() {
+        let tree = sphere_tree();
+        let shading = Shading::default();
+        // Outside looking in, grazing past the box, looking away, inside.
+        for (eye, target, fov) in [
+            ([0.3, 0.4, 3.0], [0.0; 3], 50.0),
+            ([2.5, 0.2, 1.0], [0.0, 0.1, 1.0], 70.0),
+            ([0.0, 0.0, 3.0], [0.0, 0.0, 6.0], 30.0),
+            ([0.1, 0.2, 0.3], [1.0, 0.0, 0.0], 90.0),
+        ] {
+            let cam = Camera::new(eye, target, [0.0, 1.0, 0.0], fov, 83, 47).unwrap();
+            let ctx = FrameContext::new(&tree, &cam, &shading);
+            let per_pixel = (0..47)
+                .flat_map(|py| (0..83).map(move |px| (px, py)))
+                .filter(|&(px, py)| ctx.is_effective(px, py))
+                .count() as u64;
+            assert_eq!(count_effective(&ctx), per_pixel, "{eye:?}");
+        }
     }
 
     #[test]
