@@ -17,7 +17,12 @@
 //! - the parent of leaves handled without recursion: -0.2 %, reverted;
 //! - an explicit stack instead of recursion: slower (see [`walk`]);
 //! - packets of eight primary rays sharing node loads and the child loop
-//!   (`packet.rs`): -6 % on the frame, kept for full tracing.
+//!   (`packet.rs`): -6 % on the frame, kept for full tracing; 8x1 and 2x4
+//!   pixels per packet instead of 4x2: the same time within the noise
+//!   (+-0.5 %);
+//! - the whole build for `x86-64-v3` (AVX2, BMI, popcnt) instead of the
+//!   baseline: full tracing 0.512 -> 0.520 s, exact 0.345 -> 0.340 s, no
+//!   gain worth giving up the baseline for.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 use octree_tables::child_order;
