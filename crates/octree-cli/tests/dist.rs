@@ -228,14 +228,30 @@ fn bad_input_is_one_message_and_no_output() {
 mod mpi {
     use super::*;
 
-    /// `mpirun --oversubscribe -n N octree ARGS` (as root when we are).
+    /// `mpirun --oversubscribe -n N octree ARGS` (as root when we are),
+    /// with a session directory of its own for Open MPI: the tests run in
+    /// parallel, and two `mpirun`s creating and removing the shared
+    /// `/tmp/ompi.HOST.UID` at once made one of them fail (seen once in
+    /// `.ci/run`: "mkdir ... /tmp/ompi.vm.0: File exists"). Kept short and
+    /// in the system's temporary folder: Open MPI puts sockets in it, whose
+    /// paths are limited to about 100 bytes.
     fn mpirun(dir: &Path, n: usize, args: &[&str]) -> Output {
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let mut full: Vec<String> = vec!["--oversubscribe".into(), "-n".into(), n.to_string()];
         full.push("--allow-run-as-root".into());
         full.push(BIN.into());
         full.extend(args.iter().map(|s| s.to_string()));
-        let full: Vec<&str> = full.iter().map(String::as_str).collect();
-        run(dir, "mpirun", &full)
+        let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let session = std::env::temp_dir().join(format!("om{}-{k}", std::process::id()));
+        std::fs::create_dir_all(&session).unwrap();
+        let out = Command::new("mpirun")
+            .args(&full)
+            .current_dir(dir)
+            .env("OMPI_MCA_orte_tmpdir_base", &session)
+            .output()
+            .unwrap();
+        let _ = std::fs::remove_dir_all(&session);
+        out
     }
 
     #[test]

@@ -15,8 +15,10 @@
 //! bit-identical for any thread count. State carried between pixels (path
 //! caches) lives inside one `render_tile` call.
 //!
-//! [`FullSchedule`], full tracing, is the first schedule; the coherence
-//! schedules of `octree-coherence` come later.
+//! [`FullSchedule`], full tracing, is the first schedule (it traces its
+//! pixels in packets of 4 x 2, `octree_trace::trace_packet`, with the same
+//! answer per pixel); the coherence schedules of `octree-coherence` come
+//! later.
 //!
 //! Not here: threads and timing (see `render`), shading rules (see `shade`).
 
@@ -357,7 +359,8 @@ impl<'a> FrameContext<'a> {
 
     /// The first hit of `ray` from the root, on the surface planes when
     /// [`FrameContext::surface`]. Every schedule traces through this (or
-    /// [`FrameContext::resume_ray`]), so every schedule refines alike.
+    /// [`FrameContext::resume_ray`]), so every schedule refines alike; full
+    /// tracing's packets take the same filter per pixel.
     #[inline]
     pub fn trace_ray(&self, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         match self.refine(ray) {
@@ -376,6 +379,7 @@ impl<'a> FrameContext<'a> {
         }
     }
 
+    /// The surface-plane filter for `ray`, when hits are refined.
     pub(crate) fn refine(&self, ray: &IndexRay) -> Option<Refine<'a>> {
         if self.surface {
             Refine::new(self.tree, ray)
