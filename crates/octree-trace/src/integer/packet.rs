@@ -33,7 +33,7 @@
 //!   Callgrind: 3,163 -> 3,030 instructions per pixel for the whole frame
 //!   (the effective-ray count included, the tree's loading subtracted).
 //!   What is left is each lane's own arithmetic: its state byte
-//!   (`Setup::state_fast`, ~108 instructions, about 10 per ray) and child
+//!   (`Setup::state_fast`, ~92 instructions, about 10 per ray) and child
 //!   segment, which no packet can share without giving up exactness (the
 //!   lanes' fixed-point lines do not meet in one eye, so a box crossed by
 //!   the packet's corner rays is not proven crossed by the others).

@@ -12,7 +12,7 @@
 //! Where a frame's time goes (callgrind, iso512 tree, issue 12's camera,
 //! 1600x1200, full tracing one ray at a time, per pixel): 2,256 instructions
 //! in `trace`, of which 1,819 in this walk for 9.77 node visits; the state
-//! byte alone is ~108 instructions a visit (`Setup::state_fast`: six ranks,
+//! byte alone is ~92 instructions a visit (`Setup::state_fast`: six ranks,
 //! two table loads, two products, four sign tests). Tried and measured:
 //! - the parent of leaves handled without recursion: -0.2 %, reverted;
 //! - an explicit stack instead of recursion: slower (see [`walk`]);
