@@ -590,20 +590,30 @@ const PACKET_ROWS: u32 = 2;
 fn trace_block(ctx: &FrameContext<'_>, rays: &TileRays<'_>, out: &mut TileOut, lo: [u32; 2], hi: [u32; 2]) {
     const N: usize = octree_trace::PACKET_LANES;
     let mut pix = [(0u32, 0u32, None::<PixelRay>); N];
-    let mut index = [IndexRay::from_planes(0, [0; 2], [0; 2], true, None); N];
-    let mut lane = [0usize; N];
-    let (mut n, mut k) = (0, 0);
+    let mut n = 0;
     for py in lo[1]..hi[1] {
         for px in lo[0]..hi[0] {
-            let ray = rays.pixel_ray(px, py);
-            if let Some(r) = ray.index {
-                index[k] = r;
-                lane[k] = n;
-                k += 1;
-            }
-            pix[n] = (px, py, Some(ray));
+            pix[n] = (px, py, Some(rays.pixel_ray(px, py)));
             n += 1;
         }
+    }
+    // The lanes: the pixels whose ray has an integer form (all but those
+    // whose direction underflowed), `lane[k]` the pixel of lane `k`.
+    let ray_of = |i: usize| pix[i].2.and_then(|r| r.index);
+    let Some(first) = (0..n).find_map(ray_of) else {
+        for &(px, py, ray) in &pix[..n] {
+            let ray = ray.expect("every pixel of the block has its ray");
+            out.put(ctx, px, py, &ctx.trace_pixel_ray(ray), Provenance::Traced);
+        }
+        return;
+    };
+    let mut index = [first; N];
+    let mut lane = [0usize; N];
+    let mut k = 0;
+    for (i, r) in (0..n).filter_map(|i| ray_of(i).map(|r| (i, r))) {
+        index[k] = r;
+        lane[k] = i;
+        k += 1;
     }
     let mut hits = [None; N];
     let mut stats = [Stats::default(); N];

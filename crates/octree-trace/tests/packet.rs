@@ -147,6 +147,21 @@ fn filtered_packets_equal_the_filtered_single_walk() {
                     );
                 }
             }
+            // All rays in one call: the chunks after the first find their
+            // filters by the ray's index in the call.
+            let mut filters: Vec<Reject> = (0..rays.len()).map(filter).collect();
+            let mut hits = vec![None; rays.len()];
+            let mut stats = vec![Stats::default(); rays.len()];
+            trace_packet_with(&tree, &rays, &mut filters, &mut hits, &mut stats);
+            assert!(rays.len() > PACKET_LANES);
+            for (i, ray) in rays.iter().enumerate() {
+                let mut f = filter(i);
+                let mut s = Stats::default();
+                let single = trace_with(&tree, ray, &mut f, &mut s);
+                assert_eq!(hits[i], single, "one call, depth {depth} {form:?} ray {i}: {ray:?}");
+                assert_eq!(stats[i], s, "one call, depth {depth} {form:?} ray {i}: counters");
+                assert_eq!(filters[i].asked, f.asked, "one call, ray {i}: leaves asked");
+            }
         }
     }
 }

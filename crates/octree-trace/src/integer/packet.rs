@@ -96,10 +96,11 @@ const ZERO: Seg = Seg { a: [0; 2], b: [0; 2] };
 trait Lanes {
     /// Whether [`Lanes::accept`] is asked at all.
     const TESTS_LEAVES: bool;
-    /// Whether lane `l` takes `leaf` (in `cell`) as its hit.
-    fn accept(&mut self, l: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool;
-    /// The single walk for a ray the packet does not take.
-    fn alone(&mut self, l: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit>;
+    /// Whether ray `i` (its index in the call's `rays`) takes `leaf` (in
+    /// `cell`) as its hit.
+    fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool;
+    /// The single walk for ray `i`, which the packet does not take.
+    fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit>;
 }
 
 /// Every leaf met is the hit.
@@ -116,17 +117,17 @@ impl Lanes for Plain {
     }
 }
 
-/// One [`LeafFilter`] per lane.
+/// One [`LeafFilter`] per ray.
 struct Filters<'f, F>(&'f mut [F]);
 
 impl<F: LeafFilter> Lanes for Filters<'_, F> {
     const TESTS_LEAVES: bool = true;
     #[inline(always)]
-    fn accept(&mut self, l: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
-        self.0[l].accept(leaf, kind, cell)
+    fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
+        self.0[i].accept(leaf, kind, cell)
     }
-    fn alone(&mut self, l: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-        super::trace_with(tree, ray, &mut self.0[l], stats)
+    fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
+        super::trace_with(tree, ray, &mut self.0[i], stats)
     }
 }
 
@@ -134,6 +135,8 @@ impl<F: LeafFilter> Lanes for Filters<'_, F> {
 /// leaf and the child taken at each depth.
 struct Packet<'a> {
     nodes: &'a [Node],
+    /// Index in the call's `rays` of lane 0.
+    base: usize,
     setup: &'static Setup,
     visited: [u64; PACKET_LANES],
     kids: [[u8; BRANCH]; PACKET_LANES],
@@ -166,42 +169,38 @@ pub fn trace_packet_with<F: LeafFilter>(
     stats: &mut [Stats],
 ) {
     assert_eq!(filters.len(), rays.len(), "one filter per ray");
-    for (((rays, filters), hits), stats) in rays
-        .chunks(PACKET_LANES)
-        .zip(filters.chunks_mut(PACKET_LANES))
-        .zip(hits.chunks_mut(PACKET_LANES))
-        .zip(stats.chunks_mut(PACKET_LANES))
-    {
-        packets(tree, rays, &mut Filters(filters), hits, stats);
-    }
+    packets(tree, rays, &mut Filters(filters), hits, stats);
 }
 
-/// The rays in chunks of eight, with `lanes`' leaf rule (for [`Filters`],
-/// `rays` is at most one chunk, as its filters are indexed by lane).
+/// The rays in chunks of eight, with `lanes`' leaf rule (its hooks take the
+/// ray's index in `rays`).
 fn packets<L: Lanes>(tree: &Tree, rays: &[IndexRay], lanes: &mut L, hits: &mut [Option<Hit>], stats: &mut [Stats]) {
     assert!(
         hits.len() == rays.len() && stats.len() == rays.len(),
         "one hit and one counter per ray"
     );
     let Child::Node(root) = tree.root_child() else {
-        for (l, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
-            *h = lanes.alone(l, tree, r, s);
+        for (i, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
+            *h = lanes.alone(i, tree, r, s);
         }
         return;
     };
-    for ((rays, hits), stats) in rays
+    for (c, ((rays, hits), stats)) in rays
         .chunks(PACKET_LANES)
         .zip(hits.chunks_mut(PACKET_LANES))
         .zip(stats.chunks_mut(PACKET_LANES))
+        .enumerate()
     {
-        chunk(tree, root, rays, lanes, hits, stats);
+        chunk(tree, root, c * PACKET_LANES, rays, lanes, hits, stats);
     }
 }
 
-/// One chunk of at most eight rays: packets by set-up, the rest alone.
+/// One chunk of at most eight rays (the call's rays from `base` on): packets
+/// by set-up, the rest alone.
 fn chunk<L: Lanes>(
     tree: &Tree,
     root: u32,
+    base: usize,
     rays: &[IndexRay],
     lanes: &mut L,
     hits: &mut [Option<Hit>],
@@ -217,7 +216,7 @@ fn chunk<L: Lanes>(
         let setup = Setup::new(ray);
         let seg = setup.root_seg(ray);
         if seg.wo != NO_CLIP {
-            hits[l] = lanes.alone(l, tree, ray, &mut stats[l]);
+            hits[l] = lanes.alone(base + l, tree, ray, &mut stats[l]);
             continue;
         }
         segs[l] = seg.seg;
@@ -234,6 +233,7 @@ fn chunk<L: Lanes>(
         let setup = setups[first].expect("a lane to do has a set-up");
         let mut p = Packet {
             nodes,
+            base,
             setup,
             visited: [0; PACKET_LANES],
             kids: [[0; BRANCH]; PACKET_LANES],
@@ -312,7 +312,7 @@ fn walk<L: Lanes>(
                     while m != 0 {
                         let l = m.trailing_zeros() as usize;
                         m &= m - 1;
-                        if !lanes.accept(l, leaf, kind, cc) {
+                        if !lanes.accept(p.base + l, leaf, kind, cc) {
                             taken &= !(1 << l);
                         }
                     }
