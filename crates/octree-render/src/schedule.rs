@@ -477,8 +477,15 @@ impl<'a> FrameContext<'a> {
     /// cube) at some `t >= 0`: an *effective ray* of the paper's Table 1.
     pub fn is_effective(&self, px: u32, py: u32) -> bool {
         let (o, d) = self.camera.ray(px, py).in_frame(self.tree.frame());
-        slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
+        meets_cube(o, d)
     }
+}
+
+/// Whether the ray `o + t d` (integer frame) meets the closed root cube at
+/// some `t >= 0`.
+#[inline]
+fn meets_cube(o: [f64; 3], d: [f64; 3]) -> bool {
+    slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
 }
 
 /// The pixel rays of one tile ([`FrameContext::tile_rays`]).
@@ -510,6 +517,16 @@ impl TileRays<'_> {
             world,
             index: IndexRay::from_float(self.eye, dir).ok(),
         }
+    }
+
+    /// [`FrameContext::is_effective`] of pixel `(px, py)` of the tile, bit
+    /// for bit (the same ray, the eye converted once).
+    #[inline]
+    pub fn meets_cube(&self, px: u32, py: u32) -> bool {
+        let col = self.cols[(px - self.x0) as usize];
+        let sy = self.rows[(py - self.y0) as usize];
+        let dir = self.ctx.camera.ray_at_column(col, sy).dir();
+        meets_cube(self.eye, self.ctx.tree.frame().dir_to_integer(dir))
     }
 }
 
@@ -580,6 +597,26 @@ impl LeafFilter for OnPlanes<'_> {
     }
 }
 
+/// The hits of `index` in packets, on the surface planes when the frame
+/// refines: each the hit [`FrameContext::trace_ray`] gives.
+fn trace_lanes(ctx: &FrameContext<'_>, index: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
+    if !ctx.surface() {
+        octree_trace::trace_packet(ctx.tree(), index, hits, stats);
+        return;
+    }
+    let mut planes: [OnPlanes<'_>; octree_trace::PACKET_LANES] = Default::default();
+    let planes = &mut planes[..index.len()];
+    for (p, r) in planes.iter_mut().zip(index) {
+        *p = OnPlanes(ctx.refine(r));
+    }
+    octree_trace::trace_packet_with(ctx.tree(), index, planes, hits, stats);
+    for (h, p) in hits.iter_mut().zip(planes.iter()) {
+        if let (Some(hit), Some(r)) = (h.as_mut(), &p.0) {
+            *hit = r.apply(*hit);
+        }
+    }
+}
+
 /// Pixels per packet of full tracing: 4 x 2.
 const PACKET_COLS: u32 = 4;
 const PACKET_ROWS: u32 = 2;
@@ -590,53 +627,26 @@ const PACKET_ROWS: u32 = 2;
 fn trace_block(ctx: &FrameContext<'_>, rays: &TileRays<'_>, out: &mut TileOut, lo: [u32; 2], hi: [u32; 2]) {
     const N: usize = octree_trace::PACKET_LANES;
     let mut pix = [(0u32, 0u32, None::<PixelRay>); N];
-    let mut n = 0;
+    // Lane `k` traces `index[k]` for pixel `lane[k]` (the pixels whose ray
+    // has an integer form); the rest of `index` is never read.
+    let mut index = [IndexRay::from_planes(0, [0; 2], [0; 2], true, None); N];
+    let mut lane = [0usize; N];
+    let (mut n, mut k) = (0, 0);
     for py in lo[1]..hi[1] {
         for px in lo[0]..hi[0] {
-            pix[n] = (px, py, Some(rays.pixel_ray(px, py)));
+            let ray = rays.pixel_ray(px, py);
+            if let Some(r) = ray.index {
+                index[k] = r;
+                lane[k] = n;
+                k += 1;
+            }
+            pix[n] = (px, py, Some(ray));
             n += 1;
         }
     }
-    // The lanes: the pixels whose ray has an integer form (all but those
-    // whose direction underflowed), `lane[k]` the pixel of lane `k`.
-    let ray_of = |i: usize| pix[i].2.and_then(|r| r.index);
-    let Some(first) = (0..n).find_map(ray_of) else {
-        for &(px, py, ray) in &pix[..n] {
-            let ray = ray.expect("every pixel of the block has its ray");
-            out.put(ctx, px, py, &ctx.trace_pixel_ray(ray), Provenance::Traced);
-        }
-        return;
-    };
-    let mut index = [first; N];
-    let mut lane = [0usize; N];
-    let mut k = 0;
-    for (i, r) in (0..n).filter_map(|i| ray_of(i).map(|r| (i, r))) {
-        index[k] = r;
-        lane[k] = i;
-        k += 1;
-    }
     let mut hits = [None; N];
     let mut stats = [Stats::default(); N];
-    if ctx.surface() {
-        let mut planes: [OnPlanes<'_>; N] = Default::default();
-        for (p, r) in planes.iter_mut().zip(&index[..k]) {
-            *p = OnPlanes(ctx.refine(r));
-        }
-        octree_trace::trace_packet_with(
-            ctx.tree(),
-            &index[..k],
-            &mut planes[..k],
-            &mut hits[..k],
-            &mut stats[..k],
-        );
-        for (h, p) in hits.iter_mut().zip(&planes[..k]) {
-            if let (Some(hit), Some(r)) = (h.as_mut(), &p.0) {
-                *hit = r.apply(*hit);
-            }
-        }
-    } else {
-        octree_trace::trace_packet(ctx.tree(), &index[..k], &mut hits[..k], &mut stats[..k]);
-    }
+    trace_lanes(ctx, &index[..k], &mut hits[..k], &mut stats[..k]);
     let mut res: [(Option<Hit>, Stats); N] = [(None, Stats::default()); N];
     for i in 0..k {
         res[lane[i]] = (hits[i], stats[i]);
