@@ -103,9 +103,9 @@ impl Shading {
 
 /// `x.round().clamp(0.0, 255.0) as u8` (half away from zero; NaN and
 /// negatives give 0) without the library call `round` is on baseline
-/// x86-64: three per shaded pixel, measured at about 110 instructions per
-/// hit (callgrind, iso512). Truncation, then the exact fraction decides
-/// (`x - trunc(x)` is exact below 2^24).
+/// x86-64, three per shaded pixel: 24 instructions a pixel less on the
+/// iso512 frame (callgrind, 800x600, 44 % of the pixels hit). Truncation,
+/// then the exact fraction decides (`x - trunc(x)` is exact below 2^24).
 #[inline]
 pub(crate) fn channel(x: f32) -> u8 {
     if x.is_nan() || x <= 0.0 {
