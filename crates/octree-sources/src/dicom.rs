@@ -40,6 +40,7 @@ use std::path::{Path, PathBuf};
 
 use dicom_core::Tag;
 use dicom_object::{InMemDicomObject, OpenFileOptions};
+use glam::DVec3;
 
 use crate::error::{Error, ErrorKind};
 use crate::field::Grid;
@@ -364,18 +365,6 @@ fn enhanced_slices(file: &Path) -> Result<Vec<Slice>, Error> {
     Ok(out)
 }
 
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// Check the geometry, sort, decode and stack the slices.
 fn assemble(path: &Path, mut slices: Vec<Slice>) -> Result<Volume, Error> {
     let first = slices
@@ -393,9 +382,10 @@ fn assemble(path: &Path, mut slices: Vec<Slice>) -> Result<Volume, Error> {
     }
     let row = [first.orient[0], first.orient[1], first.orient[2]];
     let col = [first.orient[3], first.orient[4], first.orient[5]];
-    let normal = cross(row, col);
-    let nl = dot(normal, normal).sqrt();
-    if !(nl > 0.5 && (dot(row, row).sqrt() - 1.0).abs() < 1e-3 && (dot(col, col).sqrt() - 1.0).abs() < 1e-3) {
+    let (row, col) = (DVec3::from(row), DVec3::from(col));
+    let normal = row.cross(col);
+    let nl = normal.length();
+    if !(nl > 0.5 && (row.length() - 1.0).abs() < 1e-3 && (col.length() - 1.0).abs() < 1e-3) {
         return Err(fmt_err(
             &first.file,
             format!(
@@ -404,7 +394,9 @@ fn assemble(path: &Path, mut slices: Vec<Slice>) -> Result<Volume, Error> {
             ),
         ));
     }
-    let normal = normal.map(|c| c / nl);
+    let normal = normal / nl;
+    // Position along the slice normal.
+    let along = |p: [f64; 3]| DVec3::from(p).dot(normal);
     if first.spacing.iter().any(|&s| s <= 0.0) {
         return Err(fmt_err(
             &first.file,
@@ -441,11 +433,8 @@ fn assemble(path: &Path, mut slices: Vec<Slice>) -> Result<Volume, Error> {
             ));
         }
     }
-    slices.sort_by(|a, b| dot(a.pos, normal).total_cmp(&dot(b.pos, normal)));
-    let d: Vec<f64> = slices
-        .windows(2)
-        .map(|w| dot(w[1].pos, normal) - dot(w[0].pos, normal))
-        .collect();
+    slices.sort_by(|a, b| along(a.pos).total_cmp(&along(b.pos)));
+    let d: Vec<f64> = slices.windows(2).map(|w| along(w[1].pos) - along(w[0].pos)).collect();
     let scale = first.spacing[0].max(first.spacing[1]);
     for (i, &g) in d.iter().enumerate() {
         if g < 1e-3 * scale {
@@ -482,7 +471,7 @@ fn assemble(path: &Path, mut slices: Vec<Slice>) -> Result<Volume, Error> {
         }
     }
     // The mean step: the positions, not Slice Thickness.
-    let spacing_z = (dot(slices[slices.len() - 1].pos, normal) - dot(slices[0].pos, normal)) / d.len() as f64;
+    let spacing_z = (along(slices[slices.len() - 1].pos) - along(slices[0].pos)) / d.len() as f64;
     let (rows, cols) = (first.rows as usize, first.cols as usize);
     let n = (rows as u64) * (cols as u64) * slices.len() as u64;
     if n > MAX_SAMPLES {
