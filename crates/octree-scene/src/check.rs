@@ -58,6 +58,13 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
             bad(f, format!("{v} is not finite"))
         }
     };
+    let positive = |v: f64, f: String| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            bad(f, format!("{v} must be finite and > 0"))
+        }
+    };
     let clip = |c: &Option<ClipDef>, f: String| match c {
         Some(c) => check_box(&c.min, &c.max, &f, file),
         None => Ok(()),
@@ -66,10 +73,7 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
         if !finite(&d.centre) {
             return bad(format!("{f}.centre"), format!("{:?} is not finite", d.centre));
         }
-        if !(d.radius.is_finite() && d.radius > 0.0) {
-            return bad(format!("{f}.radius"), format!("{} must be finite and > 0", d.radius));
-        }
-        Ok(())
+        positive(d.radius, format!("{f}.radius"))
     };
     let nested = CheckCtx {
         ctx: Ctx { ..cc.ctx },
@@ -100,12 +104,7 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
         Source::Ocean(d) => {
             let f = format!("{field}.Ocean");
             iso(d.iso, format!("{f}.iso"))?;
-            if !(d.level_height.is_finite() && d.level_height > 0.0) {
-                return bad(
-                    format!("{f}.level_height"),
-                    format!("{} must be finite and > 0", d.level_height),
-                );
-            }
+            positive(d.level_height, format!("{f}.level_height"))?;
             if let Some(r) = d.refine
                 && !(1..=16).contains(&r)
             {
@@ -199,12 +198,7 @@ fn check_source(s: &Source, field: &str, cc: &CheckCtx<'_>) -> Result<(), SceneE
         }
         Source::Vox(d) => {
             let f = format!("{field}.Vox");
-            if !(d.voxel_size.is_finite() && d.voxel_size > 0.0) {
-                return bad(
-                    format!("{f}.voxel_size"),
-                    format!("{} must be finite and > 0", d.voxel_size),
-                );
-            }
+            positive(d.voxel_size, format!("{f}.voxel_size"))?;
             readable(&d.path, format!("{f}.path"))
         }
         Source::PointCloud(d) => {
