@@ -103,18 +103,25 @@ impl<'a> Locator<'a> {
         (self.nodes[d], self.cells[d])
     }
 
+    /// Locate `p` (integer units) when it lies inside the root cube by more
+    /// than `inset` and the root is a node; its integer cell.
+    fn locate_inside(&mut self, p: [f64; 3], inset: f64) -> Option<[u32; 3]> {
+        let edge = ROOT_EDGE as f64;
+        if self.len == 0 || !p.iter().all(|&x| x > inset && x < edge - inset) {
+            return None;
+        }
+        let q = p.map(|x| x as u32);
+        self.locate(q);
+        Some(q)
+    }
+
     /// Locate the point `p` (integer units) and describe it for
     /// `octree_trace::trace_resume`: the branch of nodes holding it, and the
     /// depth from which on `p` lies within `margin` of a split plane (so
     /// that the child holding it is not certain). `None` when `p` is not
     /// inside the root cube by more than `margin`, or the root is not a node.
     pub fn resume_at(&mut self, p: [f64; 3], margin: f64) -> Option<Resume<'_>> {
-        let edge = ROOT_EDGE as f64;
-        if self.len == 0 || !p.iter().all(|&x| x > margin && x < edge - margin) {
-            return None;
-        }
-        let q = p.map(|x| x as u32);
-        self.locate(q);
+        let q = self.locate_inside(p, margin)?;
         // The split planes of the boxes at depths 0..=k are the multiples of
         // 2^(13 - k) inside the cube: a coordinate within the margin of the
         // integer n is uncertain from depth 13 - trailing_zeros(n) on.
@@ -148,12 +155,8 @@ impl<'a> Locator<'a> {
     /// not inside the root cube by more than `inset`, or the root is not a
     /// node.
     pub fn resume_near_entry(&mut self, p: [f64; 3], spread: [f64; 3], inset: f64) -> Option<Resume<'_>> {
+        let q = self.locate_inside(p, inset)?;
         let edge = ROOT_EDGE as f64;
-        if self.len == 0 || !p.iter().all(|&x| x > inset && x < edge - inset) {
-            return None;
-        }
-        let q = p.map(|x| x as u32);
-        self.locate(q);
         // The coarsest split plane in [x - s, x + s]: the highest bit in
         // which the integer cells of the two ends differ (an end on a plane
         // counts as crossing it: the cells are taken after flooring).
