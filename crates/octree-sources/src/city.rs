@@ -1446,14 +1446,20 @@ mod tests {
         }
     }
 
-    #[test]
-    fn long_footprint_builds_with_local_work() {
+    /// A flat 12 x 10 heightmap at height 1 over the extent 12 x 10.
+    fn flat_terrain() -> (Heightmap, TerrainSpec) {
         let (w, h) = (12, 10);
         let hm = Heightmap::new(w, h, vec![1.0; w * h], "<t>").unwrap();
         let spec = TerrainSpec {
             extent: [0.0, 0.0, 12.0, 10.0],
             height_range: (0.0, 10.0),
         };
+        (hm, spec)
+    }
+
+    #[test]
+    fn long_footprint_builds_with_local_work() {
+        let (hm, spec) = flat_terrain();
         let ring = star(60_000, [6.0, 5.0], |_, t| 4.0 + 0.4 * (7.0 * t).sin());
         let fp = vec![Footprint {
             polygons: vec![vec![ring]],
@@ -1569,12 +1575,7 @@ mod tests {
 
     #[test]
     fn hang_huge_footprint_coordinates_finish_at_once() {
-        let (w, h) = (12, 10);
-        let hm = Heightmap::new(w, h, vec![1.0; w * h], "<t>").unwrap();
-        let spec = TerrainSpec {
-            extent: [0.0, 0.0, 12.0, 10.0],
-            height_range: (0.0, 10.0),
-        };
+        let (hm, spec) = flat_terrain();
         let t0 = std::time::Instant::now();
         // Over the terrain but reaching +-1e7 (and 1e17, where x + 1 == x):
         // the terrain scan is by sample index, clamped to the heightmap.

@@ -850,20 +850,22 @@ mod tests {
         assert!(e.to_string().contains("one slice"), "{e}");
         let e = read_dicom(d.join("IMG0001.dcm"), None).unwrap_err();
         assert!(e.to_string().contains("one slice"), "{e}");
+        // A series of these slices, read: its error.
+        let series_error = |name: &str, slices: &[usize]| {
+            let d = tmp(name);
+            write_series(&g, &d, &o, slices).unwrap();
+            read_dicom(&d, None).unwrap_err().to_string()
+        };
         // Missing slice.
-        let d = tmp("gap");
         let mut gap = order.clone();
         gap.remove(5);
-        write_series(&g, &d, &o, &gap).unwrap();
-        let e = read_dicom(&d, None).unwrap_err();
-        assert!(e.to_string().contains("missing"), "{e}");
+        let e = series_error("gap", &gap);
+        assert!(e.contains("missing"), "{e}");
         // Duplicated slice.
-        let d = tmp("dup");
         let mut dup = order.clone();
         dup.push(4);
-        write_series(&g, &d, &o, &dup).unwrap();
-        let e = read_dicom(&d, None).unwrap_err();
-        assert!(e.to_string().contains("duplicated"), "{e}");
+        let e = series_error("dup", &dup);
+        assert!(e.contains("duplicated"), "{e}");
         // Mixed series: asks for `series`, and takes a named one.
         let d = tmp("mixed");
         write_series(&g, &d, &o, &order[..6]).unwrap();
