@@ -603,19 +603,21 @@ fn lod_max_depth_and_progressive_files() {
     assert!(same("p4.png", "q4.png"), "progressive and plain truncations differ");
     assert!(!same("p4.png", "plain.png"), "depth 4 is coarser");
 
-    // --lod 0 is exact; a threshold visits fewer nodes and is verified
-    // against full tracing.
+    // --lod 0 is exact; a threshold visits fewer nodes than a tiny one (both
+    // walk from the root; full tracing starts below the top grid, so its node
+    // count is not the comparison) and is verified against full tracing.
     ok(&d, &["render", "s.ron", "-o", "exact.png"]);
     ok(&d, &["render", "s.ron", "--lod", "0", "-o", "lod0.png"]);
     assert!(same("exact.png", "lod0.png"), "--lod 0 is not exact");
-    let full: serde_json::Value = serde_json::from_str(&ok(&d, &["render", "s.ron", "-o", "e.png", "--json"])).unwrap();
+    let tiny = ok(&d, &["render", "s.ron", "--lod", "0.001", "-o", "tiny.png", "--json"]);
+    let tiny: serde_json::Value = serde_json::from_str(&tiny).unwrap();
     let out = ok(
         &d,
         &["render", "s.ron", "--lod", "4", "-o", "lod4.png", "--json", "--verify"],
     );
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(
-        v["frame"]["nodes_per_ray"].as_f64().unwrap() < full["frame"]["nodes_per_ray"].as_f64().unwrap(),
+        v["frame"]["nodes_per_ray"].as_f64().unwrap() < tiny["frame"]["nodes_per_ray"].as_f64().unwrap(),
         "{out}"
     );
     assert!(v["verify"]["leaf_mismatches"].as_u64().unwrap() > 0, "{out}");

@@ -15,16 +15,15 @@
 //! bit-identical for any thread count. State carried between pixels (path
 //! caches) lives inside one `render_tile` call.
 //!
-//! [`FullSchedule`], full tracing, is the first schedule (it traces its
-//! pixels in packets of 4 x 2, `octree_trace::trace_packet`, with the same
-//! answer per pixel); the coherence schedules of `octree-coherence` come
-//! later.
+//! [`FullSchedule`], full tracing, is the first schedule (each pixel's ray
+//! from the root, through the frame's top grid, `octree_trace::trace_grid`);
+//! the coherence schedules of `octree-coherence` come later.
 //!
 //! Not here: threads and timing (see `render`), shading rules (see `shade`).
 
-use octree_core::{CellBox, NodeKind, ROOT_EDGE, Tree};
+use octree_core::{Frame, ROOT_EDGE, Tree};
 use octree_trace::surface::Refine;
-use octree_trace::{Hit, IndexRay, LeafFilter, Resume, Stats, WorldRay};
+use octree_trace::{Hit, IndexRay, Resume, Stats, TopGrid, WorldRay};
 
 use crate::camera::Camera;
 use crate::math::slab_entry;
@@ -323,13 +322,20 @@ impl TileOut {
     }
 }
 
+/// Depth of the grid every frame's rays from the root start below
+/// ([`octree_trace::TopGrid`]).
+const GRID_DEPTH: u8 = 4;
+
 /// What every tile of a frame shares: the tree, the camera, the shading.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub struct FrameContext<'a> {
     tree: &'a Tree,
     camera: &'a Camera,
     shading: &'a Shading,
     surface: bool,
+    /// The top of the tree as a grid: every ray traced from the root starts
+    /// below it ([`octree_trace::trace_grid`]).
+    grid: TopGrid,
 }
 
 impl<'a> FrameContext<'a> {
@@ -340,6 +346,7 @@ impl<'a> FrameContext<'a> {
             camera,
             shading,
             surface: false,
+            grid: TopGrid::new(tree, GRID_DEPTH),
         }
     }
 
@@ -359,13 +366,15 @@ impl<'a> FrameContext<'a> {
 
     /// The first hit of `ray` from the root, on the surface planes when
     /// [`FrameContext::surface`]. Every schedule traces through this (or
-    /// [`FrameContext::resume_ray`]), so every schedule refines alike; full
-    /// tracing's packets take the same filter per pixel.
+    /// [`FrameContext::resume_ray`]), so every schedule refines alike. The
+    /// trace starts below the frame's grid of the top of the tree
+    /// ([`octree_trace::trace_grid`]: `octree_trace::trace`'s hit, fewer
+    /// node visits).
     #[inline]
     pub fn trace_ray(&self, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         match self.refine(ray) {
-            None => octree_trace::trace(self.tree, ray, stats),
-            Some(mut r) => octree_trace::trace_with(self.tree, ray, &mut r, stats).map(|h| r.apply(h)),
+            None => octree_trace::trace_grid(self.tree, &self.grid, ray, stats),
+            Some(mut r) => octree_trace::trace_grid_with(self.tree, &self.grid, ray, &mut r, stats).map(|h| r.apply(h)),
         }
     }
 
@@ -418,7 +427,8 @@ impl<'a> FrameContext<'a> {
     /// for bit, two divisions fewer per pixel).
     pub fn tile_rays(&self, tile: Tile) -> TileRays<'a> {
         TileRays {
-            ctx: *self,
+            camera: self.camera,
+            frame: self.tree.frame(),
             x0: tile.x0,
             y0: tile.y0,
             cols: (tile.x0..tile.x0 + tile.width)
@@ -490,7 +500,8 @@ fn meets_cube(o: [f64; 3], d: [f64; 3]) -> bool {
 
 /// The pixel rays of one tile ([`FrameContext::tile_rays`]).
 pub struct TileRays<'a> {
-    ctx: FrameContext<'a>,
+    camera: &'a Camera,
+    frame: &'a Frame,
     x0: u32,
     y0: u32,
     /// Per column [`Camera::column`], per row [`Camera::screen_y`].
@@ -510,9 +521,9 @@ impl TileRays<'_> {
     pub fn pixel_ray(&self, px: u32, py: u32) -> PixelRay {
         let col = self.cols[(px - self.x0) as usize];
         let sy = self.rows[(py - self.y0) as usize];
-        let world = self.ctx.camera.ray_at_column(col, sy);
+        let world = self.camera.ray_at_column(col, sy);
         // `WorldRay::to_index` with the eye converted once per tile.
-        let dir = self.ctx.tree.frame().dir_to_integer(world.dir());
+        let dir = self.frame.dir_to_integer(world.dir());
         PixelRay {
             world,
             index: IndexRay::from_float(self.eye, dir).ok(),
@@ -525,8 +536,8 @@ impl TileRays<'_> {
     pub fn meets_cube(&self, px: u32, py: u32) -> bool {
         let col = self.cols[(px - self.x0) as usize];
         let sy = self.rows[(py - self.y0) as usize];
-        let dir = self.ctx.camera.ray_at_column(col, sy).dir();
-        meets_cube(self.eye, self.ctx.tree.frame().dir_to_integer(dir))
+        let dir = self.camera.ray_at_column(col, sy).dir();
+        meets_cube(self.eye, self.frame.dir_to_integer(dir))
     }
 }
 
@@ -553,13 +564,14 @@ pub trait Schedule: Sync {
 /// Full tracing: every pixel traced from the root. The reference every other
 /// schedule is compared against.
 ///
-/// The pixels go in packets of 4 x 2 ([`octree_trace::trace_packet`], with
-/// each ray's surface-plane filter when hits are refined:
-/// `trace_packet_with`): the rays share node loads and the child loop, and
-/// each gets the hit and node count its single trace gets, so the image and
-/// the statistics are those of tracing pixel by pixel. Measured on iso512
-/// at 1600x1200, one thread (`examples/frame.rs`, interleaved runs): 0.565 s
-/// pixel by pixel, 0.529 s in packets.
+/// Each pixel's ray goes through the frame's grid of the top of the tree
+/// ([`octree_trace::trace_grid`], with the ray's surface-plane filter when
+/// hits are refined): the hit of its single trace from the root, with the
+/// root and the three levels below it crossed by an exact line walk instead
+/// of node by node. Measured on iso512 at 1600x1200, one thread
+/// (`examples/frame.rs`, interleaved runs): 0.53 s in packets of 4 x 2
+/// (`octree_trace::trace_packet`, the previous form), 0.47 s through the
+/// grid; callgrind 5,654 M -> 5,063 M instructions for the frame.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FullSchedule;
 
@@ -570,91 +582,12 @@ impl Schedule for FullSchedule {
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
         let rays = ctx.tile_rays(tile);
-        let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
-        for by in (tile.y0..ye).step_by(PACKET_ROWS as usize) {
-            for bx in (tile.x0..xe).step_by(PACKET_COLS as usize) {
-                trace_block(
-                    ctx,
-                    &rays,
-                    out,
-                    [bx, by],
-                    [(bx + PACKET_COLS).min(xe), (by + PACKET_ROWS).min(ye)],
-                );
+        for py in tile.y0..tile.y0 + tile.height {
+            for px in tile.x0..tile.x0 + tile.width {
+                let res = ctx.trace_pixel_ray(rays.pixel_ray(px, py));
+                out.put(ctx, px, py, &res, Provenance::Traced);
             }
         }
-    }
-}
-
-/// A pixel's leaf filter in a packet: its ray's surface-plane test, or none
-/// (every leaf is the hit).
-#[derive(Default)]
-struct OnPlanes<'a>(Option<Refine<'a>>);
-
-impl LeafFilter for OnPlanes<'_> {
-    #[inline]
-    fn accept(&mut self, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
-        self.0.as_mut().is_none_or(|r| r.accept(leaf, kind, cell))
-    }
-}
-
-/// The hits of `index` in packets, on the surface planes when the frame
-/// refines: each the hit [`FrameContext::trace_ray`] gives.
-fn trace_lanes(ctx: &FrameContext<'_>, index: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
-    if !ctx.surface() {
-        octree_trace::trace_packet(ctx.tree(), index, hits, stats);
-        return;
-    }
-    let mut planes: [OnPlanes<'_>; octree_trace::PACKET_LANES] = Default::default();
-    let planes = &mut planes[..index.len()];
-    for (p, r) in planes.iter_mut().zip(index) {
-        *p = OnPlanes(ctx.refine(r));
-    }
-    octree_trace::trace_packet_with(ctx.tree(), index, planes, hits, stats);
-    for (h, p) in hits.iter_mut().zip(planes.iter()) {
-        if let (Some(hit), Some(r)) = (h.as_mut(), &p.0) {
-            *hit = r.apply(*hit);
-        }
-    }
-}
-
-/// Pixels per packet of full tracing: 4 x 2.
-const PACKET_COLS: u32 = 4;
-const PACKET_ROWS: u32 = 2;
-
-/// Trace the pixels `lo..hi` (at most 8) as one packet
-/// ([`octree_trace::trace_packet`]: each hit is the single trace's) and put
-/// them.
-fn trace_block(ctx: &FrameContext<'_>, rays: &TileRays<'_>, out: &mut TileOut, lo: [u32; 2], hi: [u32; 2]) {
-    const N: usize = octree_trace::PACKET_LANES;
-    let mut pix = [(0u32, 0u32, None::<PixelRay>); N];
-    // Lane `k` traces `index[k]` for pixel `lane[k]` (the pixels whose ray
-    // has an integer form); the rest of `index` is never read.
-    let mut index = [IndexRay::from_planes(0, [0; 2], [0; 2], true, None); N];
-    let mut lane = [0usize; N];
-    let (mut n, mut k) = (0, 0);
-    for py in lo[1]..hi[1] {
-        for px in lo[0]..hi[0] {
-            let ray = rays.pixel_ray(px, py);
-            if let Some(r) = ray.index {
-                index[k] = r;
-                lane[k] = n;
-                k += 1;
-            }
-            pix[n] = (px, py, Some(ray));
-            n += 1;
-        }
-    }
-    let mut hits = [None; N];
-    let mut stats = [Stats::default(); N];
-    trace_lanes(ctx, &index[..k], &mut hits[..k], &mut stats[..k]);
-    let mut res: [(Option<Hit>, Stats); N] = [(None, Stats::default()); N];
-    for i in 0..k {
-        res[lane[i]] = (hits[i], stats[i]);
-    }
-    for (i, &(px, py, ray)) in pix[..n].iter().enumerate() {
-        let ray = ray.expect("every pixel of the block has its ray");
-        let (hit, stats) = res[i];
-        out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
     }
 }
 

@@ -3,9 +3,11 @@
 //! Exact integer ray traversal of octrees: the paper's discrete ray casting
 //! (main direction, state byte from three projections, child order from a
 //! table), one walk generic over what stops it (first hit, a leaf filter,
-//! level of detail, a resume point), a packet walk that takes up to eight
-//! rays of one set-up down the tree together with each ray's own answer
-//! (`trace_packet`, for primary rays), the sub-voxel surface test as a leaf
+//! level of detail, a resume point), the top of a tree as a dense grid that
+//! a ray crosses by an exact integer line walk before the walk takes over
+//! below it (`TopGrid`, `trace_grid`: full tracing's form), a packet walk
+//! that takes up to eight rays of one set-up down the tree together with
+//! each ray's own answer (`trace_packet`), the sub-voxel surface test as a leaf
 //! filter (`surface`, float, on the exact walk's candidate leaves), a float
 //! parametric traversal as the classic baseline, and an exact brute-force
 //! reference for tests (feature `reference`).
@@ -32,6 +34,8 @@ pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
 pub use integer::{BoxRay, LeafFilter, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
-pub use integer::{PACKET_LANES, trace_packet, trace_packet_with};
+pub use integer::{
+    GRID_MAX_DEPTH, PACKET_LANES, TopGrid, trace_grid, trace_grid_with, trace_packet, trace_packet_with,
+};
 pub use integer::{Resume, trace_from_with, trace_path_with, trace_resume, trace_resume_with, trace_with};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

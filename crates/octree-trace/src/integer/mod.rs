@@ -101,6 +101,7 @@ use crate::ray::{IndexRay, ROOT_TICKS};
 use crate::{Hit, Path, Stats};
 
 mod entry;
+mod grid;
 mod interval;
 mod packet;
 mod seg;
@@ -114,6 +115,7 @@ mod lod;
 
 pub(crate) use entry::entry_t;
 use entry::make_hit;
+pub use grid::{GRID_MAX_DEPTH, TopGrid, trace_grid, trace_grid_with};
 pub use lod::{Lod, LodHit, LodTarget, trace_lod};
 pub use packet::{PACKET_LANES, trace_packet, trace_packet_with};
 use seg::{ClipSeg, parent_seg};

@@ -22,7 +22,11 @@
 //!   (+-0.5 %);
 //! - the whole build for `x86-64-v3` (AVX2, BMI, popcnt) instead of the
 //!   baseline: full tracing 0.512 -> 0.520 s, exact 0.345 -> 0.340 s, no
-//!   gain worth giving up the baseline for.
+//!   gain worth giving up the baseline for;
+//! - the top of the tree as a dense grid crossed by an exact line walk
+//!   (`grid.rs`), this walk below it: nodes per pixel 9.77 -> 4.87, the
+//!   frame 5,654 M -> 5,063 M instructions and 0.53 -> 0.47 s against the
+//!   packets, kept for full tracing (one ray at a time).
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 use octree_tables::child_order;
@@ -160,7 +164,7 @@ impl<'a, M: Mode> Walker<'a, M> {
 /// dead ends (crossed nodes with no non-empty child on the ray, ~4 of the
 /// ~15 nodes a primary ray visits) cost no call.
 #[inline(always)]
-fn enter<M: Mode>(w: &mut Walker<M>, node: u32, cell: M::Cell, seg: &Seg, state: u8, depth: usize) -> bool {
+pub(super) fn enter<M: Mode>(w: &mut Walker<M>, node: u32, cell: M::Cell, seg: &Seg, state: u8, depth: usize) -> bool {
     w.visited += 1;
     let n = w.nodes[node as usize];
     let live = state & n.child_mask();

@@ -14,12 +14,14 @@
 //! is the path tests use.
 
 mod compare;
+mod grid;
 mod packets;
 mod rays;
 mod symmetry;
 mod trees;
 
 pub use compare::*;
+pub use grid::*;
 pub use packets::*;
 pub use rays::*;
 pub use symmetry::*;

@@ -1,0 +1,145 @@
+//! The grid walk (`trace_grid`: the top of the tree as a dense grid crossed
+//! by an exact line walk) against the exact reference and the single walk:
+//! every suite of `suites` run with `testing::grid_trace`, which traces each
+//! ray through a grid of depth 0 to 4 (picked from the ray) and fails when
+//! its hit differs from `integer::trace`'s; the reference checks the same
+//! hit. Small cubes exhaustively, random trees to depth 14 with the hard
+//! rays, the structural scenes, generic rays, the 48 symmetries; then every
+//! grid depth on random trees of every depth, and the filtered form.
+
+mod suites;
+
+use octree_core::{CellBox, Form, NodeKind};
+use octree_trace::testing::{aimed_ray, compare, grid_trace, hard_rays, random_ray, random_tree};
+use octree_trace::{
+    GRID_MAX_DEPTH, IndexRay, LeafFilter, Stats, TopGrid, reference, trace, trace_grid, trace_grid_with, trace_with,
+};
+use suites::Slopes;
+
+#[test]
+fn depth1_all_masks_every_main_axis_and_direction() {
+    for main in 0..3 {
+        for positive in [true, false] {
+            suites::depth1_all_masks(grid_trace, main, positive, Slopes::Main).assert_clean();
+        }
+    }
+}
+
+#[test]
+fn depth1_all_masks_steep_lines() {
+    for main in 0..3 {
+        suites::depth1_all_masks(grid_trace, main, true, Slopes::Steep).assert_clean();
+    }
+}
+
+#[test]
+fn depth2_random_trees_full_window() {
+    suites::small_random_trees(grid_trace, 2, 0..3, 1).assert_clean();
+}
+
+#[test]
+fn hard_rays_in_random_trees() {
+    suites::hard_rays_in_random_trees(grid_trace, &[1, 2, 3, 5, 9, 12, 14]).assert_clean();
+}
+
+#[test]
+fn hard_rays_in_structural_trees() {
+    suites::hard_rays_in_structural_trees(grid_trace, &[1, 3, 9, 14]).assert_clean();
+}
+
+#[test]
+fn generic_rays() {
+    suites::generic_rays(grid_trace, &[4, 9, 14], 400).assert_clean();
+}
+
+#[test]
+fn all_48_symmetries_on_generic_rays() {
+    let res = suites::all_symmetries_generic(grid_trace, 60);
+    res.transformed.assert_clean();
+    res.metamorphic.assert_clean();
+}
+
+/// Random trees of every depth 0 to 14, both forms, through grids of every
+/// depth: random, aimed and hard rays (starts inside and outside the cube)
+/// hit what the reference and the single walk hit.
+#[test]
+fn every_grid_depth_on_random_scenes() {
+    for depth in 0..=14u8 {
+        for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
+            let seed = 3000 + 2 * depth as u64 + k as u64;
+            let tree = random_tree(seed, depth, 0.4, form);
+            let hard = hard_rays(depth);
+            let rays: Vec<IndexRay> = (0..150)
+                .map(|s| random_ray(seed * 7919 + s, depth))
+                .chain((0..150).map(|s| aimed_ray(seed * 104_729 + s, &tree)))
+                .chain(hard.iter().step_by(5).copied())
+                .collect();
+            for g in 0..=GRID_MAX_DEPTH {
+                let grid = TopGrid::new(&tree, g);
+                for (i, ray) in rays.iter().enumerate() {
+                    let got = trace_grid(&tree, &grid, ray, &mut Stats::default());
+                    assert_eq!(
+                        got,
+                        trace(&tree, ray, &mut Stats::default()),
+                        "tree depth {depth} {form:?} grid {g} ray {i}: {ray:?}"
+                    );
+                    compare(ray, reference::trace(&tree, ray), got)
+                        .unwrap_or_else(|m| panic!("tree depth {depth} {form:?} grid {g}: {m}"));
+                }
+            }
+        }
+    }
+}
+
+/// A filter that rejects the leaves whose index falls in one residue class,
+/// counting what it was asked.
+#[derive(Clone, Copy)]
+struct Reject {
+    modulus: u32,
+    class: u32,
+    asked: u32,
+}
+
+impl LeafFilter for Reject {
+    fn accept(&mut self, leaf: u32, _: NodeKind, cell: CellBox) -> bool {
+        self.asked += 1;
+        (leaf + cell.depth() as u32) % self.modulus != self.class
+    }
+}
+
+/// The filtered grid walk: the hit is `trace_with`'s with the same filter,
+/// asked about the same leaves in the same number (a leaf coarser than the
+/// grid, met in several grid cells, is asked once).
+#[test]
+fn filtered_grid_walk_equals_the_filtered_single_walk() {
+    for depth in [1u8, 2, 3, 4, 7, 9, 14] {
+        for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
+            let seed = 7000 + 2 * depth as u64 + k as u64;
+            let tree = random_tree(seed, depth, 0.5, form);
+            let hard = hard_rays(depth);
+            let rays: Vec<IndexRay> = (0..160)
+                .map(|s| aimed_ray(seed * 31 + s, &tree))
+                .chain((0..80).map(|s| random_ray(seed * 17 + s, depth)))
+                .chain(hard.iter().step_by(11).copied())
+                .collect();
+            for g in 0..=GRID_MAX_DEPTH {
+                let grid = TopGrid::new(&tree, g);
+                for (i, ray) in rays.iter().enumerate() {
+                    let mk = || Reject {
+                        modulus: 2 + (i % 3) as u32,
+                        class: (i % 2) as u32,
+                        asked: 0,
+                    };
+                    let (mut f, mut h) = (mk(), mk());
+                    let got = trace_grid_with(&tree, &grid, ray, &mut f, &mut Stats::default());
+                    let single = trace_with(&tree, ray, &mut h, &mut Stats::default());
+                    assert_eq!(got, single, "depth {depth} {form:?} grid {g} ray {i}: {ray:?}");
+                    assert_eq!(
+                        f.asked, h.asked,
+                        "depth {depth} {form:?} grid {g} ray {i}: leaves asked"
+                    );
+                }
+            }
+        }
+    }
+}
