@@ -67,12 +67,17 @@ impl WorldRay {
     /// See [`RayError`].
     #[inline]
     pub fn new(origin: [f64; 3], dir: [f64; 3]) -> Result<WorldRay, RayError> {
-        // Written out (no iterator chains): this runs once per pixel.
-        if !(origin[0].is_finite() & origin[1].is_finite() & origin[2].is_finite()) {
-            return Err(RayError::NonFiniteOrigin);
-        }
-        if !(dir[0].is_finite() & dir[1].is_finite() & dir[2].is_finite()) {
-            return Err(RayError::NonFiniteDirection);
+        // This runs once per pixel: one test for all six components first
+        // (`0 * x` is a zero for every finite `x` and NaN otherwise, and a
+        // sum of zeros is a zero), the error named only when it fails.
+        let z = |x: f64| x * 0.0;
+        if z(origin[0]) + z(origin[1]) + z(origin[2]) + z(dir[0]) + z(dir[1]) + z(dir[2]) != 0.0 {
+            let finite = |v: [f64; 3]| v.iter().all(|c| c.is_finite());
+            return Err(if finite(origin) {
+                RayError::NonFiniteDirection
+            } else {
+                RayError::NonFiniteOrigin
+            });
         }
         if (dir[0] == 0.0) & (dir[1] == 0.0) & (dir[2] == 0.0) {
             return Err(RayError::ZeroDirection);
@@ -190,7 +195,7 @@ impl IndexRay {
         let fix = |x: f64| {
             let x = x * ONE as f64;
             let miss = x.is_nan() | (x.abs() >= lim + 0.5);
-            (round_i64(x.clamp(-lim, lim)), miss)
+            (round_i64(clamp_sym(x, lim)), miss)
         };
         let pts = [
             fix(o[u] + d[u] * s0),
@@ -204,7 +209,7 @@ impl IndexRay {
         // off the line), the whole line traces the same cells and the
         // traversal skips the clipped boxes' slower test.
         let start = if behind_meets_cube(o, d, START_SLACK) {
-            Some(round_i64((o[m] * ONE as f64).clamp(-2.0 * lim, 2.0 * lim)))
+            Some(round_i64(clamp_sym(o[m] * ONE as f64, 2.0 * lim)))
         } else {
             None
         };
@@ -350,6 +355,19 @@ fn behind_meets_cube(o: [f64; 3], d: [f64; 3], slack: f64) -> bool {
     t0 <= t1 && t0 <= 0.0
 }
 
+/// `x.clamp(-lim, lim)` (NaN stays NaN) in two comparisons, without the
+/// library's check of its bounds.
+#[inline(always)]
+fn clamp_sym(x: f64, lim: f64) -> f64 {
+    if x > lim {
+        lim
+    } else if x < -lim {
+        -lim
+    } else {
+        x
+    }
+}
+
 /// `x.round() as i64` (half away from zero) without the library call that
 /// baseline x86-64 makes for `round`, and without branches: truncation,
 /// then the exact fraction decides. Equal to `x.round() as i64` for every
@@ -399,6 +417,50 @@ mod tests {
             assert_eq!(round_i64(v), v.round() as i64, "round({v})");
         }
         assert_eq!(round_i64(f64::NAN), 0);
+    }
+
+    #[test]
+    fn fast_clamp_equals_clamp() {
+        let lim = 3.0 * ROOT_TICKS as f64;
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            lim,
+            -lim,
+            lim + 0.25,
+            -lim - 0.25,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            vals.push(((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 4.0 * lim);
+        }
+        for &v in &vals {
+            assert_eq!(clamp_sym(v, lim).to_bits(), v.clamp(-lim, lim).to_bits(), "clamp({v})");
+        }
+        assert!(clamp_sym(f64::NAN, lim).is_nan());
+    }
+
+    #[test]
+    fn bad_components_are_named() {
+        let ok = [1.0, 2.0, 3.0];
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in 0..3 {
+                let mut v = ok;
+                v[k] = bad;
+                assert_eq!(WorldRay::new(v, ok), Err(RayError::NonFiniteOrigin), "origin {v:?}");
+                assert_eq!(WorldRay::new(ok, v), Err(RayError::NonFiniteDirection), "dir {v:?}");
+                assert_eq!(WorldRay::new(v, v), Err(RayError::NonFiniteOrigin), "both {v:?}");
+            }
+        }
+        assert_eq!(WorldRay::new(ok, [0.0, -0.0, 0.0]), Err(RayError::ZeroDirection));
+        let r = WorldRay::new([-0.0, 1e300, -1e-300], [-0.0, 1.0, f64::MAX]).unwrap();
+        assert_eq!(r.origin()[0].to_bits(), 0.0f64.to_bits(), "-0.0 stored as +0.0");
+        assert_eq!(r.dir()[2], f64::MAX);
     }
 
     #[test]
