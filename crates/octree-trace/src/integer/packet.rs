@@ -34,12 +34,17 @@
 //!   (the effective-ray count included, the tree's loading subtracted).
 //!   What is left is each lane's own arithmetic: its state byte
 //!   (`Setup::state_fast`, ~92 instructions, about 10 per ray) and child
-//!   segment, which no packet can share without giving up exactness (the
-//!   lanes' fixed-point lines do not meet in one eye, so a box crossed by
-//!   the packet's corner rays is not proven crossed by the others).
+//!   segment. The lanes' fixed-point lines do not meet in one eye, so a box
+//!   crossed by the packet's corner rays is not proven crossed by the
+//!   others; sharing a decision would need a bound on the lanes' spread
+//!   around one lane's arithmetic (untried).
 //! - the exact schedule with its resumed rays replaced by packets from the
 //!   root (cones still culling): 0.411 s against 0.365 s resumed one by one,
 //!   so the exact schedule keeps resuming.
+//! - full tracing one ray at a time through the top grid (`grid.rs`): 0.47 s
+//!   against 0.53 s in packets (callgrind 5,063 M against 5,654 M for the
+//!   frame), so the renderer traces through the grid and no longer uses
+//!   this walk; it stays for callers with coherent batches of rays.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
