@@ -52,6 +52,15 @@
 //! why `D` is at most 4 (measured best anyway: on iso512 the frame's
 //! instructions were 5,303 M at `D = 3`, 5,063 M at 4 and 5,154 M at 5).
 //!
+//! # Tried
+//! Jumping over empty space: each cell's Chebyshev clearance (a
+//! breadth-first search over the 26 neighbours at build time), and from an
+//! empty cell of clearance `k` a jump of `(k - 1) / max(ceil(du / E),
+//! ceil(dv / E), 1)` layers (every cell passed provably empty): exact, but
+//! on iso512 the frame went 4,897 M -> 5,160 M instructions and 0.47 ->
+//! 0.50 s (the surface fills the grid, so clearances are small and the
+//! byte load per step costs more than the jumps save). Reverted.
+//!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
 
