@@ -9,55 +9,14 @@
 
 mod suites;
 
-use octree_core::{CellBox, Form, NodeKind};
+use octree_core::Form;
 use octree_trace::testing::{aimed_ray, compare, grid_trace, hard_rays, random_ray, random_tree};
 use octree_trace::{
-    GRID_MAX_DEPTH, IndexRay, LeafFilter, Stats, TopGrid, reference, trace, trace_grid, trace_grid_with, trace_with,
+    GRID_MAX_DEPTH, IndexRay, Stats, TopGrid, reference, trace, trace_grid, trace_grid_with, trace_with,
 };
-use suites::Slopes;
+use suites::Reject;
 
-#[test]
-fn depth1_all_masks_every_main_axis_and_direction() {
-    for main in 0..3 {
-        for positive in [true, false] {
-            suites::depth1_all_masks(grid_trace, main, positive, Slopes::Main).assert_clean();
-        }
-    }
-}
-
-#[test]
-fn depth1_all_masks_steep_lines() {
-    for main in 0..3 {
-        suites::depth1_all_masks(grid_trace, main, true, Slopes::Steep).assert_clean();
-    }
-}
-
-#[test]
-fn depth2_random_trees_full_window() {
-    suites::small_random_trees(grid_trace, 2, 0..3, 1).assert_clean();
-}
-
-#[test]
-fn hard_rays_in_random_trees() {
-    suites::hard_rays_in_random_trees(grid_trace, &[1, 2, 3, 5, 9, 12, 14]).assert_clean();
-}
-
-#[test]
-fn hard_rays_in_structural_trees() {
-    suites::hard_rays_in_structural_trees(grid_trace, &[1, 3, 9, 14]).assert_clean();
-}
-
-#[test]
-fn generic_rays() {
-    suites::generic_rays(grid_trace, &[4, 9, 14], 400).assert_clean();
-}
-
-#[test]
-fn all_48_symmetries_on_generic_rays() {
-    let res = suites::all_symmetries_generic(grid_trace, 60);
-    res.transformed.assert_clean();
-    res.metamorphic.assert_clean();
-}
+suites::stand_in_suites!(grid_trace);
 
 /// Random trees of every depth 0 to 14, both forms, through grids of every
 /// depth: random, aimed and hard rays (starts inside and outside the cube)
@@ -91,22 +50,6 @@ fn every_grid_depth_on_random_scenes() {
     }
 }
 
-/// A filter that rejects the leaves whose index falls in one residue class,
-/// counting what it was asked.
-#[derive(Clone, Copy)]
-struct Reject {
-    modulus: u32,
-    class: u32,
-    asked: u32,
-}
-
-impl LeafFilter for Reject {
-    fn accept(&mut self, leaf: u32, _: NodeKind, cell: CellBox) -> bool {
-        self.asked += 1;
-        (leaf + cell.depth() as u32) % self.modulus != self.class
-    }
-}
-
 /// The filtered grid walk: the hit is `trace_with`'s with the same filter,
 /// asked about the same leaves in the same number (a leaf coarser than the
 /// grid, met in several grid cells, is asked once).
@@ -125,12 +68,7 @@ fn filtered_grid_walk_equals_the_filtered_single_walk() {
             for g in 0..=GRID_MAX_DEPTH {
                 let grid = TopGrid::new(&tree, g);
                 for (i, ray) in rays.iter().enumerate() {
-                    let mk = || Reject {
-                        modulus: 2 + (i % 3) as u32,
-                        class: (i % 2) as u32,
-                        asked: 0,
-                    };
-                    let (mut f, mut h) = (mk(), mk());
+                    let (mut f, mut h) = (Reject::for_ray(i), Reject::for_ray(i));
                     let got = trace_grid_with(&tree, &grid, ray, &mut f, &mut Stats::default());
                     let single = trace_with(&tree, ray, &mut h, &mut Stats::default());
                     assert_eq!(got, single, "depth {depth} {form:?} grid {g} ray {i}: {ray:?}");

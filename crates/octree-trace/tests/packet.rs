@@ -8,55 +8,12 @@
 
 mod suites;
 
-use octree_core::{CellBox, Form, NodeKind};
+use octree_core::Form;
 use octree_trace::testing::{aimed_ray, compare, hard_rays, packet_trace, random_ray, random_tree};
-use octree_trace::{
-    IndexRay, LeafFilter, PACKET_LANES, Stats, reference, trace, trace_packet, trace_packet_with, trace_with,
-};
-use suites::Slopes;
+use octree_trace::{IndexRay, PACKET_LANES, Stats, reference, trace, trace_packet, trace_packet_with, trace_with};
+use suites::Reject;
 
-#[test]
-fn depth1_all_masks_every_main_axis_and_direction() {
-    for main in 0..3 {
-        for positive in [true, false] {
-            suites::depth1_all_masks(packet_trace, main, positive, Slopes::Main).assert_clean();
-        }
-    }
-}
-
-#[test]
-fn depth1_all_masks_steep_lines() {
-    for main in 0..3 {
-        suites::depth1_all_masks(packet_trace, main, true, Slopes::Steep).assert_clean();
-    }
-}
-
-#[test]
-fn depth2_random_trees_full_window() {
-    suites::small_random_trees(packet_trace, 2, 0..3, 1).assert_clean();
-}
-
-#[test]
-fn hard_rays_in_random_trees() {
-    suites::hard_rays_in_random_trees(packet_trace, &[1, 2, 3, 5, 9, 12, 14]).assert_clean();
-}
-
-#[test]
-fn hard_rays_in_structural_trees() {
-    suites::hard_rays_in_structural_trees(packet_trace, &[1, 3, 9, 14]).assert_clean();
-}
-
-#[test]
-fn generic_rays() {
-    suites::generic_rays(packet_trace, &[4, 9, 14], 400).assert_clean();
-}
-
-#[test]
-fn all_48_symmetries_on_generic_rays() {
-    let res = suites::all_symmetries_generic(packet_trace, 60);
-    res.transformed.assert_clean();
-    res.metamorphic.assert_clean();
-}
+suites::stand_in_suites!(packet_trace);
 
 /// Random trees of every depth 0 to 14, both forms; random, aimed and hard
 /// rays in packets of eight as they come (mixed set-ups, starts inside and
@@ -93,22 +50,6 @@ fn random_scenes_in_mixed_packets() {
     }
 }
 
-/// A filter that rejects the leaves whose index falls in one residue class
-/// (a different one per lane), counting what it was asked.
-#[derive(Clone, Copy)]
-struct Reject {
-    modulus: u32,
-    class: u32,
-    asked: u32,
-}
-
-impl LeafFilter for Reject {
-    fn accept(&mut self, leaf: u32, _: NodeKind, cell: CellBox) -> bool {
-        self.asked += 1;
-        (leaf + cell.depth() as u32) % self.modulus != self.class
-    }
-}
-
 /// The filtered packet walk: each lane's hit is `trace_with`'s with the
 /// same filter (a rejected leaf is passed, the lane goes on behind it), and
 /// each filter is asked about the same leaves in the same number.
@@ -124,11 +65,7 @@ fn filtered_packets_equal_the_filtered_single_walk() {
                 .chain((0..80).map(|s| random_ray(seed * 17 + s, depth)))
                 .chain(hard.iter().step_by(11).copied())
                 .collect();
-            let filter = |i: usize| Reject {
-                modulus: 2 + (i % 3) as u32,
-                class: (i % 2) as u32,
-                asked: 0,
-            };
+            let filter = Reject::for_ray;
             for chunk in (0..rays.len()).collect::<Vec<_>>().chunks(PACKET_LANES) {
                 let lane_rays: Vec<IndexRay> = chunk.iter().map(|&i| rays[i]).collect();
                 let mut filters: Vec<Reject> = chunk.iter().map(|&i| filter(i)).collect();

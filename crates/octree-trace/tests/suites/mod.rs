@@ -6,14 +6,14 @@
 //! Every suite returns a [`Tally`] (or several) and asserts nothing itself.
 
 // Each test file uses only some of the suites.
-#![allow(dead_code)]
+#![allow(dead_code, unused_macros, unused_imports)]
 
 use octree_core::{CellBox, Form, NodeKind, ROOT_EDGE, Tree};
 use octree_trace::testing::{
     SplitMix64, Tally, TraceFn, aimed_ray, all_masks_depth1, compare, generic_ray, hard_rays, random_ray, random_tree,
     symmetries, tree_from_leaves,
 };
-use octree_trace::{IndexRay, ONE, ROOT_TICKS, Stats, reference};
+use octree_trace::{IndexRay, LeafFilter, ONE, ROOT_TICKS, Stats, reference};
 
 const N: i64 = ROOT_EDGE as i64;
 
@@ -680,4 +680,87 @@ pub fn watertight(trace: TraceFn, depth: u8) -> Leaks {
         }
     }
     res
+}
+
+// ---------------------------------------------------------------------------
+// Stand-ins for `integer::trace` (the packet walk, the grid walk).
+
+/// One `#[test]` per traversal suite for `$trace`, a [`TraceFn`] that must
+/// answer as `integer::trace` does: small cubes exhaustively (main and steep
+/// lines), depth-2 windows, hard rays in random and structural trees to
+/// depth 14, generic rays, the 48 symmetries.
+macro_rules! stand_in_suites {
+    ($trace:path) => {
+        #[test]
+        fn depth1_all_masks_every_main_axis_and_direction() {
+            for main in 0..3 {
+                for positive in [true, false] {
+                    suites::depth1_all_masks($trace, main, positive, suites::Slopes::Main).assert_clean();
+                }
+            }
+        }
+
+        #[test]
+        fn depth1_all_masks_steep_lines() {
+            for main in 0..3 {
+                suites::depth1_all_masks($trace, main, true, suites::Slopes::Steep).assert_clean();
+            }
+        }
+
+        #[test]
+        fn depth2_random_trees_full_window() {
+            suites::small_random_trees($trace, 2, 0..3, 1).assert_clean();
+        }
+
+        #[test]
+        fn hard_rays_in_random_trees() {
+            suites::hard_rays_in_random_trees($trace, &[1, 2, 3, 5, 9, 12, 14]).assert_clean();
+        }
+
+        #[test]
+        fn hard_rays_in_structural_trees() {
+            suites::hard_rays_in_structural_trees($trace, &[1, 3, 9, 14]).assert_clean();
+        }
+
+        #[test]
+        fn generic_rays() {
+            suites::generic_rays($trace, &[4, 9, 14], 400).assert_clean();
+        }
+
+        #[test]
+        fn all_48_symmetries_on_generic_rays() {
+            let res = suites::all_symmetries_generic($trace, 60);
+            res.transformed.assert_clean();
+            res.metamorphic.assert_clean();
+        }
+    };
+}
+pub(crate) use stand_in_suites;
+
+/// A leaf filter for the filtered walks' tests: rejects the leaves whose
+/// index plus cell depth falls in one residue class, counting what it was
+/// asked.
+#[derive(Clone, Copy, Debug)]
+pub struct Reject {
+    pub modulus: u32,
+    pub class: u32,
+    pub asked: u32,
+}
+
+impl Reject {
+    /// The filter of ray `i` of a test (modulus 2-4, class 0-1).
+    pub fn for_ray(i: usize) -> Reject {
+        Reject {
+            modulus: 2 + (i % 3) as u32,
+            class: (i % 2) as u32,
+            asked: 0,
+        }
+    }
+}
+
+impl LeafFilter for Reject {
+    fn accept(&mut self, leaf: u32, _: NodeKind, cell: CellBox) -> bool {
+        self.asked += 1;
+        (leaf + cell.depth() as u32) % self.modulus != self.class
+    }
 }
