@@ -27,12 +27,7 @@ fn every_grid_depth_on_random_scenes() {
         for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
             let seed = 3000 + 2 * depth as u64 + k as u64;
             let tree = random_tree(seed, depth, 0.4, form);
-            let hard = hard_rays(depth);
-            let rays: Vec<IndexRay> = (0..150)
-                .map(|s| random_ray(seed * 7919 + s, depth))
-                .chain((0..150).map(|s| aimed_ray(seed * 104_729 + s, &tree)))
-                .chain(hard.iter().step_by(5).copied())
-                .collect();
+            let rays = suites::mixed_rays(seed, depth, &tree, 150, 5);
             for g in 0..=GRID_MAX_DEPTH {
                 let grid = TopGrid::new(&tree, g);
                 for (i, ray) in rays.iter().enumerate() {

@@ -25,12 +25,7 @@ fn random_scenes_in_mixed_packets() {
         for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
             let seed = 1000 + 2 * depth as u64 + k as u64;
             let tree = random_tree(seed, depth, 0.4, form);
-            let hard = hard_rays(depth);
-            let rays: Vec<IndexRay> = (0..200)
-                .map(|s| random_ray(seed * 7919 + s, depth))
-                .chain((0..200).map(|s| aimed_ray(seed * 104_729 + s, &tree)))
-                .chain(hard.iter().step_by(7).copied())
-                .collect();
+            let rays = suites::mixed_rays(seed, depth, &tree, 200, 7);
             let mut hits = vec![None; rays.len()];
             let mut stats = vec![Stats::default(); rays.len()];
             trace_packet(&tree, &rays, &mut hits, &mut stats);

@@ -764,3 +764,14 @@ impl LeafFilter for Reject {
         (leaf + cell.depth() as u32) % self.modulus != self.class
     }
 }
+
+/// The rays of a random scene's test: `each` random rays and `each` rays
+/// aimed at `tree`'s leaves (seeded from `seed`), then every `hard_step`-th
+/// hard ray of `depth`.
+pub fn mixed_rays(seed: u64, depth: u8, tree: &Tree, each: u64, hard_step: usize) -> Vec<IndexRay> {
+    (0..each)
+        .map(|s| random_ray(seed * 7919 + s, depth))
+        .chain((0..each).map(|s| aimed_ray(seed * 104_729 + s, tree)))
+        .chain(hard_rays(depth).iter().step_by(hard_step).copied())
+        .collect()
+}
