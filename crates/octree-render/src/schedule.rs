@@ -335,7 +335,7 @@ pub struct FrameContext<'a> {
     surface: bool,
     /// The top of the tree as a grid: every ray traced from the root starts
     /// below it ([`octree_trace::trace_grid`]).
-    grid: TopGrid,
+    grid: TopGrid<'a>,
 }
 
 impl<'a> FrameContext<'a> {
@@ -373,8 +373,8 @@ impl<'a> FrameContext<'a> {
     #[inline]
     pub fn trace_ray(&self, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         match self.refine(ray) {
-            None => octree_trace::trace_grid(self.tree, &self.grid, ray, stats),
-            Some(mut r) => octree_trace::trace_grid_with(self.tree, &self.grid, ray, &mut r, stats).map(|h| r.apply(h)),
+            None => octree_trace::trace_grid(&self.grid, ray, stats),
+            Some(mut r) => octree_trace::trace_grid_with(&self.grid, ray, &mut r, stats).map(|h| r.apply(h)),
         }
     }
 

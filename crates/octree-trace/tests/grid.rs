@@ -31,7 +31,7 @@ fn every_grid_depth_on_random_scenes() {
             for g in 0..=GRID_MAX_DEPTH {
                 let grid = TopGrid::new(&tree, g);
                 for (i, ray) in rays.iter().enumerate() {
-                    let got = trace_grid(&tree, &grid, ray, &mut Stats::default());
+                    let got = trace_grid(&grid, ray, &mut Stats::default());
                     assert_eq!(
                         got,
                         trace(&tree, ray, &mut Stats::default()),
@@ -64,7 +64,7 @@ fn filtered_grid_walk_equals_the_filtered_single_walk() {
                 let grid = TopGrid::new(&tree, g);
                 for (i, ray) in rays.iter().enumerate() {
                     let (mut f, mut h) = (Reject::for_ray(i), Reject::for_ray(i));
-                    let got = trace_grid_with(&tree, &grid, ray, &mut f, &mut Stats::default());
+                    let got = trace_grid_with(&grid, ray, &mut f, &mut Stats::default());
                     let single = trace_with(&tree, ray, &mut h, &mut Stats::default());
                     assert_eq!(got, single, "depth {depth} {form:?} grid {g} ray {i}: {ray:?}");
                     assert_eq!(

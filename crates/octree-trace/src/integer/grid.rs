@@ -95,24 +95,27 @@ enum Slot {
     },
 }
 
-/// What the tree holds at depth `D`, as a dense `2^D` grid: each cell's
+/// What a tree holds at depth `D`, as a dense `2^D` grid: each cell's
 /// node, or the leaf that covers it, or nothing; and one occupancy bit per
 /// cell. Built once per tree (`16^3` cells at most: 4,096 slots and 512
 /// bytes of bits), it lets [`trace_grid`] start every ray below depth `D`.
+/// It borrows its tree, so it cannot be used with another.
 #[derive(Clone, Debug)]
-pub struct TopGrid {
+pub struct TopGrid<'t> {
+    tree: &'t Tree,
     depth: u8,
     slots: Vec<Slot>,
     occupied: Vec<u64>,
 }
 
-impl TopGrid {
+impl<'t> TopGrid<'t> {
     /// The grid of `tree` at depth `depth`, at most [`GRID_MAX_DEPTH`] (a
     /// deeper request builds that depth; 0 is the root alone).
-    pub fn new(tree: &Tree, depth: u8) -> TopGrid {
+    pub fn new(tree: &'t Tree, depth: u8) -> TopGrid<'t> {
         let depth = depth.min(GRID_MAX_DEPTH).min(MAX_DEPTH);
         let n = 1usize << depth;
         let mut g = TopGrid {
+            tree,
             depth,
             slots: vec![Slot::Empty; n * n * n],
             occupied: vec![0; (n * n * n).div_ceil(64)],
@@ -124,6 +127,11 @@ impl TopGrid {
     /// The grid's depth `D`.
     pub fn depth(&self) -> u8 {
         self.depth
+    }
+
+    /// The tree it was built from.
+    pub fn tree(&self) -> &'t Tree {
+        self.tree
     }
 
     fn index(&self, cell: [u32; 3]) -> usize {
@@ -171,32 +179,31 @@ impl TopGrid {
     }
 }
 
-/// [`super::trace`] through `grid` (built from `tree`): the same hit (leaf,
+/// [`super::trace`] of `grid`'s tree through `grid`: the same hit (leaf,
 /// cell, `t`); the node count is the walk's below the grid.
-pub fn trace_grid(tree: &Tree, grid: &TopGrid, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
+pub fn trace_grid(grid: &TopGrid<'_>, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     if ray.start().is_some() {
-        return trace(tree, ray, stats);
+        return trace(grid.tree, ray, stats);
     }
-    grid_walk(tree, grid, ray, First, stats)
+    grid_walk(grid, ray, First, stats)
 }
 
 /// As [`trace_grid`], the hit being the first leaf `filter` accepts
 /// ([`super::trace_with`]'s).
 pub fn trace_grid_with<F: LeafFilter + ?Sized>(
-    tree: &Tree,
-    grid: &TopGrid,
+    grid: &TopGrid<'_>,
     ray: &IndexRay,
     filter: &mut F,
     stats: &mut Stats,
 ) -> Option<Hit> {
     if ray.start().is_some() {
-        return trace_with(tree, ray, filter, stats);
+        return trace_with(grid.tree, ray, filter, stats);
     }
-    grid_walk(tree, grid, ray, Filtered(filter), stats)
+    grid_walk(grid, ray, Filtered(filter), stats)
 }
 
 /// The line walk through the grid; see the module doc.
-fn grid_walk<M: Mode>(tree: &Tree, grid: &TopGrid, ray: &IndexRay, mode: M, stats: &mut Stats) -> Option<Hit> {
+fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut Stats) -> Option<Hit> {
     if ray.misses() {
         return None;
     }
@@ -269,7 +276,7 @@ fn grid_walk<M: Mode>(tree: &Tree, grid: &TopGrid, ray: &IndexRay, mode: M, stat
     let orig = |k: usize, i: i64| if setup.mirror[k] { n - 1 - i } else { i };
     let mut idx = orig(0, iu) * stride(0) + orig(1, iv) * stride(1) + orig(2, iw) * stride(2);
 
-    let mut w = Walker::new(tree, setup, mode);
+    let mut w = Walker::new(grid.tree, setup, mode);
     let mut rejected = u32::MAX;
     let occupied = &grid.occupied[..];
     // The cell (iu, iv, iw) of the grid at linear index idx: the hit, if

@@ -25,7 +25,7 @@ pub fn grid_depth_for(ray: &IndexRay) -> u8 {
 /// walk, which the caller's test reports).
 pub fn grid_trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     let grid = TopGrid::new(tree, grid_depth_for(ray));
-    let hit = trace_grid(tree, &grid, ray, stats);
+    let hit = trace_grid(&grid, ray, stats);
     let single = trace(tree, ray, &mut Stats::default());
     assert_eq!(
         hit,
