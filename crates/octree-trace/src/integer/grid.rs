@@ -96,16 +96,19 @@ enum Slot {
 }
 
 /// What a tree holds at depth `D`, as a dense `2^D` grid: each cell's
-/// node, or the leaf that covers it, or nothing; and one occupancy bit per
-/// cell. Built once per tree (`16^3` cells at most: 4,096 slots and 512
-/// bytes of bits), it lets [`trace_grid`] start every ray below depth `D`.
+/// node, or the leaf that covers it, or nothing. Built once per tree
+/// (`16^3` cells at most: 4,096 slots of 24 bytes), it lets [`trace_grid`]
+/// start every ray below depth `D`. (A separate occupancy bitmap in front
+/// of the slots measured slower: 4,889 M against 4,850 M instructions for
+/// the iso512 frame, the slots fit the cache. The node slots carry their
+/// cell, which `CellBox::from_cell` would rebuild at 34 instructions a
+/// visit.)
 /// It borrows its tree, so it cannot be used with another.
 #[derive(Clone, Debug)]
 pub struct TopGrid<'t> {
     tree: &'t Tree,
     depth: u8,
     slots: Vec<Slot>,
-    occupied: Vec<u64>,
 }
 
 impl<'t> TopGrid<'t> {
@@ -118,7 +121,6 @@ impl<'t> TopGrid<'t> {
             tree,
             depth,
             slots: vec![Slot::Empty; n * n * n],
-            occupied: vec![0; (n * n * n).div_ceil(64)],
         };
         g.fill(tree, tree.root_child(), CellBox::ROOT);
         g
@@ -139,12 +141,6 @@ impl<'t> TopGrid<'t> {
         ((cell[0] as usize) << (2 * d)) | ((cell[1] as usize) << d) | cell[2] as usize
     }
 
-    fn put(&mut self, cell: CellBox, slot: Slot) {
-        let i = self.index(cell.cell());
-        self.slots[i] = slot;
-        self.occupied[i / 64] |= 1 << (i % 64);
-    }
-
     /// Fill the cells of `box_` (at the grid's depth or coarser) from what
     /// the tree holds there.
     fn fill(&mut self, tree: &Tree, child: Child, box_: CellBox) {
@@ -157,17 +153,16 @@ impl<'t> TopGrid<'t> {
                 for x in 0..k {
                     for y in 0..k {
                         for z in 0..k {
-                            let at = [base[0] + x, base[1] + y, base[2] + z];
-                            let i = self.index(at);
+                            let i = self.index([base[0] + x, base[1] + y, base[2] + z]);
                             self.slots[i] = Slot::Leaf { leaf, kind, cell: box_ };
-                            self.occupied[i / 64] |= 1 << (i % 64);
                         }
                     }
                 }
             }
             Child::Node(j) => {
                 if box_.depth() == self.depth {
-                    self.put(box_, Slot::Node { node: j, cell: box_ });
+                    let i = self.index(box_.cell());
+                    self.slots[i] = Slot::Node { node: j, cell: box_ };
                 } else {
                     let n = tree.nodes()[j as usize];
                     for c in 0..8 {
@@ -278,46 +273,39 @@ fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut S
 
     let mut w = Walker::new(grid.tree, setup, mode);
     let mut rejected = u32::MAX;
-    let occupied = &grid.occupied[..];
     // The cell (iu, iv, iw) of the grid at linear index idx: the hit, if
     // the ray stops there.
     macro_rules! visit {
         ($iu:expr, $iv:expr, $iw:expr, $idx:expr) => {{
             let (cu, cv, cw, i) = ($iu, $iv, $iw, $idx as usize);
-            if occupied[i >> 6] & (1 << (i & 63)) != 0 {
-                match grid.slots[i] {
-                    Slot::Leaf { leaf, kind, cell } => {
-                        if leaf != rejected {
-                            if !M::TESTS_LEAVES || w.mode.accept(leaf, kind, M::cell(cell)) {
-                                stats.nodes_visited += w.visited;
-                                stats.leaves_tested += 1;
-                                return Some(make_hit(ray, leaf, kind, cell));
-                            }
-                            rejected = leaf;
-                        }
-                    }
-                    Slot::Node { node, cell } => {
-                        // The ray in the cell's frame, directly
-                        // (`Setup::seg_for` with the cell's mirrored index).
-                        let a = [au - (cu << E_LOG2) + du * cw, av - (cv << E_LOG2) + dv * cw];
-                        let seg = Seg {
-                            a,
-                            b: [a[0] + du, a[1] + dv],
-                        };
-                        let st = setup.state_fast(&seg);
-                        debug_assert_ne!(st, 0, "a crossed cell has crossed children");
-                        if enter(&mut w, node, M::cell(cell), &seg, st, grid.depth as usize) {
+            match grid.slots[i] {
+                Slot::Leaf { leaf, kind, cell } => {
+                    if leaf != rejected {
+                        if !M::TESTS_LEAVES || w.mode.accept(leaf, kind, M::cell(cell)) {
                             stats.nodes_visited += w.visited;
                             stats.leaves_tested += 1;
-                            let mut c = cell;
-                            for k in grid.depth as usize..w.len {
-                                c = c.child(w.kids[k]);
-                            }
-                            return Some(make_hit(ray, w.leaf, w.kind, c));
+                            return Some(make_hit(ray, leaf, kind, cell));
                         }
+                        rejected = leaf;
                     }
-                    Slot::Empty => {}
                 }
+                Slot::Node { node, cell } => {
+                    // The ray in the cell's frame, directly
+                    // (`Setup::seg_for` with the cell's mirrored index).
+                    let a = [au - (cu << E_LOG2) + du * cw, av - (cv << E_LOG2) + dv * cw];
+                    let seg = Seg {
+                        a,
+                        b: [a[0] + du, a[1] + dv],
+                    };
+                    let st = setup.state_fast(&seg);
+                    debug_assert_ne!(st, 0, "a crossed cell has crossed children");
+                    if enter(&mut w, node, M::cell(cell), &seg, st, grid.depth as usize) {
+                        stats.nodes_visited += w.visited;
+                        stats.leaves_tested += 1;
+                        return Some(make_hit(ray, w.leaf, w.kind, w.hit_cell(cell, grid.depth as usize)));
+                    }
+                }
+                Slot::Empty => {}
             }
         }};
     }
@@ -392,3 +380,4 @@ fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut S
     stats.nodes_visited += w.visited;
     None
 }
+

@@ -455,11 +455,7 @@ fn resume<M: Mode>(tree: &Tree, ray: &IndexRay, mode: M, at: &Resume<'_>, stats:
     stats.nodes_visited += w.visited;
     let (k, c) = found?;
     stats.leaves_tested += 1;
-    let mut cell = at.cells[k].child(c);
-    for d in k + 1..w.len {
-        cell = cell.child(w.kids[d]);
-    }
-    Some(make_hit(ray, w.leaf, w.kind, cell))
+    Some(make_hit(ray, w.leaf, w.kind, w.hit_cell(at.cells[k].child(c), k + 1)))
 }
 
 /// The child holding the integer point `q` in a box at depth `depth`: bit

@@ -17,7 +17,8 @@
 //! - the parent of leaves handled without recursion: -0.2 %, reverted;
 //! - an explicit stack instead of recursion: slower (see [`walk`]);
 //! - packets of eight primary rays sharing node loads and the child loop
-//!   (`packet.rs`): -6 % on the frame, kept for full tracing; 8x1 and 2x4
+//!   (`packet.rs`): -6 % on the frame, full tracing's form until the top
+//!   grid below; 8x1 and 2x4
 //!   pixels per packet instead of 4x2: the same time within the noise
 //!   (+-0.5 %);
 //! - the whole build for `x86-64-v3` (AVX2, BMI, popcnt) instead of the
@@ -119,6 +120,13 @@ impl<'a, M: Mode> Walker<'a, M> {
         }
         self.hit(n, c, depth);
         true
+    }
+
+    /// The hit leaf's cell, from `cell`, the box at depth `from` of the
+    /// branch to it (the children taken below are `kids[from..len]`).
+    #[inline]
+    pub(super) fn hit_cell(&self, cell: CellBox, from: usize) -> CellBox {
+        self.kids[from..self.len].iter().fold(cell, |c, &k| c.child(k))
     }
 
     /// Child `c` of `n` is the hit leaf, `n` at `depth`.
