@@ -78,6 +78,15 @@ use crate::{Hit, Stats};
 /// in the module doc.
 pub const GRID_MAX_DEPTH: u8 = 4;
 
+/// A set-up's map from local cell indices `(iu, iv, iw)` to the linear
+/// index in original coordinates: `base + iu step[0] + iv step[1] + iw
+/// step[2]` (a mirrored axis counts down from `N - 1`).
+#[derive(Clone, Copy, Debug, Default)]
+struct Indexing {
+    step: [i64; 3],
+    base: i64,
+}
+
 /// What a grid cell holds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Slot {
@@ -109,6 +118,8 @@ pub struct TopGrid<'t> {
     tree: &'t Tree,
     depth: u8,
     slots: Vec<Slot>,
+    /// Per set-up (`Setup::id`), its [`Indexing`].
+    indexing: [Indexing; 24],
 }
 
 impl<'t> TopGrid<'t> {
@@ -117,9 +128,23 @@ impl<'t> TopGrid<'t> {
     pub fn new(tree: &'t Tree, depth: u8) -> TopGrid<'t> {
         let depth = depth.min(GRID_MAX_DEPTH).min(MAX_DEPTH);
         let n = 1usize << depth;
+        let mut indexing = [Indexing::default(); 24];
+        for (id, ix) in indexing.iter_mut().enumerate() {
+            let s = Setup::by_id(id);
+            for k in 0..3 {
+                let stride = 1i64 << (depth as u32 * (2 - s.axes[k] as u32));
+                if s.mirror[k] {
+                    ix.step[k] = -stride;
+                    ix.base += (n as i64 - 1) * stride;
+                } else {
+                    ix.step[k] = stride;
+                }
+            }
+        }
         let mut g = TopGrid {
             tree,
             depth,
+            indexing,
             slots: vec![Slot::Empty; n * n * n],
         };
         g.fill(tree, tree.root_child(), CellBox::ROOT);
@@ -266,10 +291,8 @@ fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut S
     let (c_u, c_v) = (dv << E_LOG2, du << E_LOG2);
     // Linear index of the cell in original coordinates, and its change per
     // step on each local axis.
-    let stride = |k: usize| 1i64 << (d * (2 - setup.axes[k] as u32));
-    let step = [0, 1, 2].map(|k| if setup.mirror[k] { -stride(k) } else { stride(k) });
-    let orig = |k: usize, i: i64| if setup.mirror[k] { n - 1 - i } else { i };
-    let mut idx = orig(0, iu) * stride(0) + orig(1, iv) * stride(1) + orig(2, iw) * stride(2);
+    let Indexing { step, base } = grid.indexing[setup.id as usize];
+    let mut idx = base + iu * step[0] + iv * step[1] + iw * step[2];
 
     let mut w = Walker::new(grid.tree, setup, mode);
     let mut rejected = u32::MAX;
@@ -380,4 +403,3 @@ fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut S
     stats.nodes_visited += w.visited;
     None
 }
-

@@ -14,6 +14,8 @@ use crate::ray::{IndexRay, other_axes};
 /// 24 of them (3 main axes x 8 mirrorings), made at compile time.
 #[derive(Clone, Copy)]
 pub(super) struct Setup {
+    /// Its index in the table of set-ups: `main * 8 + (mu | mv << 1 | mw << 2)`.
+    pub(super) id: u8,
     /// Original axis of local `u`, `v`, `w`.
     pub(super) axes: [usize; 3],
     /// Whether local `u`, `v`, `w` are mirrored.
@@ -139,6 +141,11 @@ impl Setup {
         &SETUPS[ray.main() * 8 + bits]
     }
 
+    /// The set-up with [`Setup::id`] `id` (below 24).
+    pub(super) fn by_id(id: usize) -> &'static Setup {
+        &SETUPS[id]
+    }
+
     const fn make(m: usize, mirror: [bool; 3]) -> Setup {
         let [u, v] = other_axes(m);
         let axes = [u, v, m];
@@ -245,6 +252,7 @@ impl Setup {
             c += 1;
         }
         Setup {
+            id: (m * 8 + (mirror[0] as usize | (mirror[1] as usize) << 1 | (mirror[2] as usize) << 2)) as u8,
             axes,
             mirror,
             octant,

@@ -176,3 +176,14 @@ fn entry_t_follows_the_fixed_point_line() {
         want.t
     );
 }
+
+#[test]
+fn setup_ids_index_the_table() {
+    for id in 0..24 {
+        let s = Setup::by_id(id);
+        assert_eq!(s.id as usize, id);
+        assert_eq!(s.axes[2], id / 8, "main axis of set-up {id}");
+        let bits = s.mirror[0] as usize | (s.mirror[1] as usize) << 1 | (s.mirror[2] as usize) << 2;
+        assert_eq!(bits, id % 8, "mirroring of set-up {id}");
+    }
+}
