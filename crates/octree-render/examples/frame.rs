@@ -3,7 +3,8 @@
 //! per-pixel cost (ray set-up, traversal, shading, pixel writes) as a user's
 //! render pays it. Instructions per pixel are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * width * height)`.
-//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact] [WIDTH HEIGHT]`
+//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|rays] [WIDTH HEIGHT]`
+//! (`rays`: only the pixel rays, made and not traced, timed alone)
 //! (`CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
 //! iso512's).
 
@@ -42,6 +43,33 @@ fn main() {
         threads: std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
         ..Default::default()
     };
+    if which == "rays" {
+        // The pixel rays alone (made, not traced), one thread: the frame's
+        // ray set-up.
+        let ctx = octree_render::FrameContext::new(&tree, &cam, &sh);
+        let tile = octree_render::Tile {
+            x0: 0,
+            y0: 0,
+            width: w,
+            height: h,
+        };
+        let mut best = f64::INFINITY;
+        let mut sum = 0i64;
+        for _ in 0..reps {
+            let t0 = std::time::Instant::now();
+            let rays = ctx.tile_rays(tile);
+            for py in 0..h {
+                for px in 0..w {
+                    if let Some(r) = rays.pixel_ray(px, py).index {
+                        sum = sum.wrapping_add(r.planes().0[0]);
+                    }
+                }
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        println!("rays {w}x{h}: best {best:.4} s of {reps} (checksum {sum})");
+        return;
+    }
     let mut best = f64::INFINITY;
     let mut nodes = 0;
     for _ in 0..reps {

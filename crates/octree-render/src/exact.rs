@@ -114,12 +114,18 @@ impl Schedule for ExactSchedule {
                 }
                 for py in by..=y1 {
                     for px in bx..=x1 {
-                        let ray = rays.pixel_ray(px, py);
-                        let mut stats = Stats::default();
-                        let (Some(r), Some((cone, z))) = (ray.index, clear) else {
+                        // The result made in place and filled (moving the
+                        // ray into it is a `memcpy` call per pixel).
+                        let mut res = PixelResult {
+                            ray: rays.pixel_ray(px, py),
+                            hit: None,
+                            stats: Stats::default(),
+                        };
+                        let ray = &res.ray;
+                        let (Some(r), Some((cone, z))) = (ray.index.as_ref(), clear) else {
                             // No cone (degenerate corners) or no integer ray.
-                            let hit = ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut stats));
-                            out.put(ctx, px, py, &PixelResult { ray, hit, stats }, Provenance::Traced);
+                            res.hit = res.ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut res.stats));
+                            out.put(ctx, px, py, &res, Provenance::Traced);
                             continue;
                         };
                         // P: the ray's point just before depth Z (the margins
@@ -136,15 +142,18 @@ impl Schedule for ExactSchedule {
                                 None => None,
                             },
                         };
+                        let mut stats = Stats::default();
                         let (hit, how) = match at {
                             Some(at) => {
                                 out.record_fork_depth(at.nodes.len() - 1);
-                                (ctx.resume_ray(&r, &at, &mut stats), Provenance::Restarted)
+                                (ctx.resume_ray(r, &at, &mut stats), Provenance::Restarted)
                             }
                             // A tree of one leaf, or no point near the entry.
-                            None => (ctx.trace_ray(&r, &mut stats), Provenance::Traced),
+                            None => (ctx.trace_ray(r, &mut stats), Provenance::Traced),
                         };
-                        out.put(ctx, px, py, &PixelResult { ray, hit, stats }, how);
+                        res.hit = hit;
+                        res.stats = stats;
+                        out.put(ctx, px, py, &res, how);
                     }
                 }
             }

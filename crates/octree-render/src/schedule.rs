@@ -584,7 +584,14 @@ impl Schedule for FullSchedule {
         let rays = ctx.tile_rays(tile);
         for py in tile.y0..tile.y0 + tile.height {
             for px in tile.x0..tile.x0 + tile.width {
-                let res = ctx.trace_pixel_ray(rays.pixel_ray(px, py));
+                // Made in place: `trace_pixel_ray` moves the ray into its
+                // result, a copy of ~200 bytes (a `memcpy` call) per pixel.
+                let mut res = PixelResult {
+                    ray: rays.pixel_ray(px, py),
+                    hit: None,
+                    stats: Stats::default(),
+                };
+                res.hit = res.ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut res.stats));
                 out.put(ctx, px, py, &res, Provenance::Traced);
             }
         }

@@ -168,6 +168,13 @@ impl IndexRay {
     ///
     /// # Errors
     /// Non-finite or zero inputs.
+    ///
+    /// Inlined across crates (a renderer calls it once per pixel, and its
+    /// result is 112 bytes): the pixel-ray loop of issue 12's iso512 frame
+    /// took 361 instructions a ray with it a call and a miss test per
+    /// point, 138 inlined and with that test folded into the range test
+    /// (`examples/frame.rs TREE rays` under callgrind; 0.145 -> 0.063 s).
+    #[inline]
     pub fn from_float(origin: [f64; 3], dir: [f64; 3]) -> Result<IndexRay, RayError> {
         let w = WorldRay::new(origin, dir)?;
         IndexRay::from_valid(w.origin, w.dir)
@@ -190,12 +197,15 @@ impl IndexRay {
             return Err(RayError::DirectionTooSmall);
         }
         let lim = 3.0 * n * ONE as f64;
-        // A point rounds to a tick; it misses when NaN or beyond the limit
-        // after rounding, i.e. at `lim + 0.5` or more.
+        // A point rounds to a tick. No point is NaN (`o`, `d`, `s0`, `s1`
+        // are finite, so a product overflows to an infinity at worst and a
+        // sum of a finite and an infinity is that infinity), and a point
+        // beyond the limit is clamped to it, `3 * ROOT_TICKS`, outside the
+        // range `in_range` admits: the ray misses then, by that one test.
         let fix = |x: f64| {
             let x = x * ONE as f64;
-            let miss = x.is_nan() | (x.abs() >= lim + 0.5);
-            (round_i64(clamp_sym(x, lim)), miss)
+            debug_assert!(!x.is_nan(), "a point on a main plane is NaN");
+            round_i64(clamp_sym(x, lim))
         };
         let pts = [
             fix(o[u] + d[u] * s0),
@@ -203,7 +213,6 @@ impl IndexRay {
             fix(o[u] + d[u] * s1),
             fix(o[v] + d[v] * s1),
         ];
-        let misses = pts[0].1 | pts[1].1 | pts[2].1 | pts[3].1;
         // The start matters only when the line meets the cube behind the
         // origin; when even a slightly widened cube lies wholly ahead (or
         // off the line), the whole line traces the same cells and the
@@ -217,14 +226,14 @@ impl IndexRay {
         let mut r = IndexRay {
             main: m as u8,
             octant,
-            lower: [pts[0].0, pts[1].0],
-            upper: [pts[2].0, pts[3].0],
+            lower: [pts[0], pts[1]],
+            upper: [pts[2], pts[3]],
             start,
-            misses,
+            misses: false,
             origin: o,
             dir: d,
         };
-        r.misses |= !r.in_range();
+        r.misses = !r.in_range();
         Ok(r)
     }
 
@@ -461,6 +470,29 @@ mod tests {
         let r = WorldRay::new([-0.0, 1e300, -1e-300], [-0.0, 1.0, f64::MAX]).unwrap();
         assert_eq!(r.origin()[0].to_bits(), 0.0f64.to_bits(), "-0.0 stored as +0.0");
         assert_eq!(r.dir()[2], f64::MAX);
+    }
+
+    #[test]
+    fn far_and_infinite_plane_points_miss() {
+        let n = ROOT_EDGE as f64;
+        // Points on the main planes far outside the range, beyond the clamp
+        // limit, and overflowing to infinity: each a miss, none a panic.
+        for (o, d) in [
+            ([-10.0, 5.0 * n, 0.5 * n], [1.0, 0.0, 0.0]),
+            ([-10.0 * n, 0.5 * n, -1e300], [1.0, 0.0, -1e300]),
+            ([-1e300, 0.5 * n, 0.5 * n], [1.0, 0.9, f64::MAX]),
+            ([-1e308, 0.0, 0.0], [1.0, 1.0, 0.0]),
+            ([-1e308, 0.5 * n, 0.0], [1.0, -1.0, 1.0]),
+        ] {
+            match IndexRay::from_float(o, d) {
+                Ok(r) => assert!(r.misses(), "{o:?} {d:?}: {r:?}"),
+                Err(e) => assert_eq!(e, RayError::DirectionTooSmall, "{o:?} {d:?}"),
+            }
+        }
+        // Just inside and just outside the admitted range on the lower plane.
+        let edge = |x: f64| IndexRay::from_float([0.5 * n, x, 0.5 * n], [0.0, 0.0, 1.0]).unwrap();
+        assert!(!edge(2.0 * n).misses() && !edge(-n).misses());
+        assert!(edge(2.0 * n + 1.0 / ONE as f64).misses() && edge(-n - 1.0 / ONE as f64).misses());
     }
 
     #[test]

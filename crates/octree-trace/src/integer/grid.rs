@@ -61,6 +61,12 @@
 //! 0.50 s (the surface fills the grid, so clearances are small and the
 //! byte load per step costs more than the jumps save). Reverted.
 //!
+//! Choosing the next plane without a branch (the three step flags as
+//! masks, every update a masked add): 0.72 -> 0.82 s for the iso512 frame
+//! (interleaved, fastest of 3, three rounds); the branch is predicted
+//! better than its data suggests, and the masks lengthen every step.
+//! Reverted.
+//!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
 
