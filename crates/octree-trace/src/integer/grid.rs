@@ -73,10 +73,11 @@
 //! node visits fell from 4.87 to 2.65 a pixel, but the bricks' own line
 //! walks (two divisions and ~5 steps each, 2.2 M entries) cost what the
 //! visits saved: 4,853 M instructions for the frame against 4,910 M for
-//! the same code without bricks, and 0.85 against 0.78 s; the shared walk
-//! also made the grid's loop slower than this one (4,910 M against 4,595 M:
-//! more live state in it, spilled), and as a function taking a closure per
-//! cell 5,610 M. Reverted; the grid stays one level.
+//! the same code without bricks, and 0.75 against 0.72 s; the shared walk
+//! (a macro) also made the grid's loop slower than this one (4,910 M
+//! against 4,595 M and 0.72 against 0.66 s: more live state in the loop),
+//! and as a function taking a closure per cell 5,610 M. Reverted; the grid
+//! stays one level.
 //!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
