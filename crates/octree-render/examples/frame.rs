@@ -3,8 +3,9 @@
 //! per-pixel cost (ray set-up, traversal, shading, pixel writes) as a user's
 //! render pays it. Instructions per pixel are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * width * height)`.
-//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|rays] [WIDTH HEIGHT]`
-//! (`rays`: only the pixel rays, made and not traced, timed alone)
+//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|rays|effective] [WIDTH HEIGHT]`
+//! (`rays`: only the pixel rays, made and not traced, timed alone;
+//! `effective`: only the effective-ray count)
 //! (`CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
 //! iso512's).
 
@@ -43,6 +44,21 @@ fn main() {
         threads: std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
         ..Default::default()
     };
+    if which == "effective" {
+        // The effective-ray count alone (outside every timed frame, paid by
+        // every render), one thread.
+        let ctx = octree_render::FrameContext::new(&tree, &cam, &sh);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+        let mut best = f64::INFINITY;
+        let mut count = 0;
+        for _ in 0..reps {
+            let t0 = std::time::Instant::now();
+            count = pool.install(|| octree_render::count_effective(&ctx));
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        println!("effective {w}x{h}: best {best:.4} s of {reps} ({count} effective rays)");
+        return;
+    }
     if which == "rays" {
         // The pixel rays alone (made, not traced), one thread: the frame's
         // ray set-up.

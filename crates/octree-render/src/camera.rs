@@ -235,6 +235,21 @@ impl Camera {
         self.forward + self.right * sx
     }
 
+    /// The direction of [`Camera::ray_at_column`] before normalising: the
+    /// same ray up to the direction's length, all a test of whether the ray
+    /// meets a box needs (the effective-ray count makes one per pixel).
+    #[inline]
+    pub(crate) fn unnormalised_at_column(&self, column: DVec3, sy: f64) -> DVec3 {
+        column + self.up_ortho * sy
+    }
+
+    /// [`Camera::unnormalised_at_column`] of pixel `(px, py)`'s centre.
+    #[inline]
+    pub(crate) fn unnormalised(&self, px: u32, py: u32) -> DVec3 {
+        let column = self.column(self.screen_x(px as f64 + 0.5));
+        self.unnormalised_at_column(column, self.screen_y(py as f64 + 0.5))
+    }
+
     /// [`Camera::ray_at`] from [`Camera::column`]`(sx)`.
     #[inline]
     pub(crate) fn ray_at_column(&self, column: DVec3, sy: f64) -> WorldRay {

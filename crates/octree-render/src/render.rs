@@ -303,8 +303,11 @@ pub fn render_with_progress(
 /// [`FrameContext::is_effective`] of every pixel, made with the per-column
 /// part of the directions and the eye in the frame computed once
 /// ([`crate::schedule::TileRays::meets_cube`]): 232 -> 160 instructions a
-/// pixel (callgrind, iso512, 800x600). The count is not part of the timed
-/// frame, but every command run and every viewer frame pays it.
+/// pixel (callgrind, iso512, 800x600), and with the direction left
+/// unnormalised (no square root and three divisions a pixel) 149 -> 102 and
+/// 0.077 -> 0.033 s at 1600x1200 on one thread (`examples/frame.rs TREE
+/// effective`, fastest of 5, three rounds). The count is not part of the
+/// timed frame, but every command run and every viewer frame pays it.
 pub fn count_effective(ctx: &FrameContext<'_>) -> u64 {
     let cam = ctx.camera();
     let rays = ctx.tile_rays(Tile {

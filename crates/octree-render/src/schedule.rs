@@ -485,9 +485,12 @@ impl<'a> FrameContext<'a> {
 
     /// Whether pixel `(px, py)`'s ray meets the scene box (the closed root
     /// cube) at some `t >= 0`: an *effective ray* of the paper's Table 1.
+    /// The test takes the ray's direction before normalising (the same ray;
+    /// a square root and three divisions a pixel less).
     pub fn is_effective(&self, px: u32, py: u32) -> bool {
-        let (o, d) = self.camera.ray(px, py).in_frame(self.tree.frame());
-        meets_cube(o, d)
+        let frame = self.tree.frame();
+        let d = self.camera.unnormalised(px, py).to_array();
+        meets_cube(frame.to_integer(self.camera.eye()), frame.dir_to_integer(d))
     }
 }
 
@@ -536,7 +539,7 @@ impl TileRays<'_> {
     pub fn meets_cube(&self, px: u32, py: u32) -> bool {
         let col = self.cols[(px - self.x0) as usize];
         let sy = self.rows[(py - self.y0) as usize];
-        let dir = self.camera.ray_at_column(col, sy).dir();
+        let dir = self.camera.unnormalised_at_column(col, sy).to_array();
         meets_cube(self.eye, self.frame.dir_to_integer(dir))
     }
 }
