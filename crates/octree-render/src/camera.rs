@@ -224,7 +224,7 @@ impl Camera {
     /// The unit direction at screen coordinates `(sx, sy)`.
     #[inline]
     fn direction_at(&self, sx: f64, sy: f64) -> [f64; 3] {
-        unit(self.forward + self.right * sx + self.up_ortho * sy).to_array()
+        unit(self.unnormalised_at_column(self.column(sx), sy)).to_array()
     }
 
     /// `forward + right * sx`: the part of [`Camera::ray_at`]'s direction
@@ -235,9 +235,10 @@ impl Camera {
         self.forward + self.right * sx
     }
 
-    /// The direction of [`Camera::ray_at_column`] before normalising: the
-    /// same ray up to the direction's length, all a test of whether the ray
-    /// meets a box needs (the effective-ray count makes one per pixel).
+    /// The direction of [`Camera::ray_at_column`] before normalising (the one
+    /// sum every pixel direction is made of): the same ray up to the
+    /// direction's length, all a test of whether the ray meets a box needs
+    /// (the effective-ray count makes one per pixel).
     #[inline]
     pub(crate) fn unnormalised_at_column(&self, column: DVec3, sy: f64) -> DVec3 {
         column + self.up_ortho * sy
@@ -253,7 +254,7 @@ impl Camera {
     /// [`Camera::ray_at`] from [`Camera::column`]`(sx)`.
     #[inline]
     pub(crate) fn ray_at_column(&self, column: DVec3, sy: f64) -> WorldRay {
-        let d = unit(column + self.up_ortho * sy).to_array();
+        let d = unit(self.unnormalised_at_column(column, sy)).to_array();
         WorldRay::new(self.eye.to_array(), d).expect("camera invariants give a finite eye and a unit direction")
     }
 

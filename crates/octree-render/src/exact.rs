@@ -114,17 +114,12 @@ impl Schedule for ExactSchedule {
                 }
                 for py in by..=y1 {
                     for px in bx..=x1 {
-                        // The result made in place and filled (moving the
-                        // ray into it is a `memcpy` call per pixel).
-                        let mut res = PixelResult {
-                            ray: rays.pixel_ray(px, py),
-                            hit: None,
-                            stats: Stats::default(),
-                        };
+                        // Made in place and filled (`FrameContext::trace_into`).
+                        let mut res = PixelResult::untraced(rays.pixel_ray(px, py));
                         let ray = &res.ray;
                         let (Some(r), Some((cone, z))) = (ray.index.as_ref(), clear) else {
                             // No cone (degenerate corners) or no integer ray.
-                            res.hit = res.ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut res.stats));
+                            ctx.trace_into(&mut res);
                             out.put(ctx, px, py, &res, Provenance::Traced);
                             continue;
                         };
@@ -142,17 +137,16 @@ impl Schedule for ExactSchedule {
                                 None => None,
                             },
                         };
-                        let mut stats = Stats::default();
+                        let stats = &mut res.stats;
                         let (hit, how) = match at {
                             Some(at) => {
                                 out.record_fork_depth(at.nodes.len() - 1);
-                                (ctx.resume_ray(r, &at, &mut stats), Provenance::Restarted)
+                                (ctx.resume_ray(r, &at, stats), Provenance::Restarted)
                             }
                             // A tree of one leaf, or no point near the entry.
-                            None => (ctx.trace_ray(r, &mut stats), Provenance::Traced),
+                            None => (ctx.trace_ray(r, stats), Provenance::Traced),
                         };
                         res.hit = hit;
-                        res.stats = stats;
                         out.put(ctx, px, py, &res, how);
                     }
                 }

@@ -136,6 +136,18 @@ pub struct PixelResult {
     pub stats: Stats,
 }
 
+impl PixelResult {
+    /// The result for `ray` before any traversal: no hit, no counters.
+    #[inline(always)]
+    pub fn untraced(ray: PixelRay) -> PixelResult {
+        PixelResult {
+            ray,
+            hit: None,
+            stats: Stats::default(),
+        }
+    }
+}
+
 /// One finished pixel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pixel {
@@ -445,15 +457,27 @@ impl<'a> FrameContext<'a> {
     /// Does not record anything: pass the result to [`TileOut::put`].
     #[inline]
     pub fn trace_pixel(&self, px: u32, py: u32) -> PixelResult {
-        self.trace_pixel_ray(self.pixel_ray(px, py))
+        let mut res = PixelResult::untraced(self.pixel_ray(px, py));
+        self.trace_into(&mut res);
+        res
     }
 
     /// [`FrameContext::trace_pixel`] of a ray already made.
     #[inline]
     pub fn trace_pixel_ray(&self, ray: PixelRay) -> PixelResult {
-        let mut stats = Stats::default();
-        let hit = ray.index.as_ref().and_then(|r| self.trace_ray(r, &mut stats));
-        PixelResult { ray, hit, stats }
+        let mut res = PixelResult::untraced(ray);
+        self.trace_into(&mut res);
+        res
+    }
+
+    /// Trace `res`'s ray in full from the root and set its hit and counters.
+    /// The schedules' per-pixel form: a result made in place around the
+    /// ray (`PixelResult::untraced(rays.pixel_ray(..))`) and filled here
+    /// copies nothing, where moving a ray into a result was a `memcpy` call
+    /// per pixel (callgrind, iso512 full frame: 4,627 M -> 4,595 M).
+    #[inline]
+    pub fn trace_into(&self, res: &mut PixelResult) {
+        res.hit = res.ray.index.as_ref().and_then(|r| self.trace_ray(r, &mut res.stats));
     }
 
     /// The shaded pixel for a traversal's result.
@@ -587,14 +611,8 @@ impl Schedule for FullSchedule {
         let rays = ctx.tile_rays(tile);
         for py in tile.y0..tile.y0 + tile.height {
             for px in tile.x0..tile.x0 + tile.width {
-                // Made in place: `trace_pixel_ray` moves the ray into its
-                // result, a copy of ~200 bytes (a `memcpy` call) per pixel.
-                let mut res = PixelResult {
-                    ray: rays.pixel_ray(px, py),
-                    hit: None,
-                    stats: Stats::default(),
-                };
-                res.hit = res.ray.index.as_ref().and_then(|r| ctx.trace_ray(r, &mut res.stats));
+                let mut res = PixelResult::untraced(rays.pixel_ray(px, py));
+                ctx.trace_into(&mut res);
                 out.put(ctx, px, py, &res, Provenance::Traced);
             }
         }

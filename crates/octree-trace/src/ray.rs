@@ -173,7 +173,8 @@ impl IndexRay {
     /// result is 112 bytes): the pixel-ray loop of issue 12's iso512 frame
     /// took 361 instructions a ray with it a call and a miss test per
     /// point, 138 inlined and with that test folded into the range test
-    /// (`examples/frame.rs TREE rays` under callgrind; 0.145 -> 0.063 s).
+    /// (`examples/frame.rs TREE rays` under callgrind; 0.132 -> 0.061 s,
+    /// fastest of 5, three rounds).
     #[inline]
     pub fn from_float(origin: [f64; 3], dir: [f64; 3]) -> Result<IndexRay, RayError> {
         let w = WorldRay::new(origin, dir)?;

@@ -71,8 +71,8 @@
 //! down as a second dense array, crossed by the same line walk in the
 //! cell's frame (so a ray enters the tree at depth 6). On iso512 the walk's
 //! node visits fell from 4.87 to 2.65 a pixel, but the bricks' own line
-//! walks (two divisions and ~5 steps each, 2.2 M entries) cost what the
-//! visits saved: 4,853 M instructions for the frame against 4,910 M for
+//! walks (2.2 M entries, each with its two divisions and its steps) cost
+//! what the visits saved: 4,853 M instructions for the frame against 4,910 M for
 //! the same code without bricks, and 0.75 against 0.72 s; the shared walk
 //! (a macro) also made the grid's loop slower than this one (4,910 M
 //! against 4,595 M and 0.72 against 0.66 s: more live state in the loop),
