@@ -79,6 +79,22 @@
 //! and as a function taking a closure per cell 5,610 M. Reverted; the grid
 //! stays one level.
 //!
+//! Bricks again, crossed without a line walk (2026-12-23, iso512 frame,
+//! callgrind and interleaved timings on a 2-core family-23 EPYC): each node
+//! cell's `4^3` boxes two levels down as a 64-bit occupancy mask, met in
+//! ray order by enumerating the cell's four layers (per layer the run of
+//! `u` and of `v` indices by shifts, the box between two corners by one
+//! cross product, the ties as above), a node among them walked with the
+//! one walk. Exact on every grid suite, node visits 4.87 -> 2.65 a pixel,
+//! but the enumeration cost ~330 instructions per cell entry against the
+//! ~340 of the two levels of state bytes it replaced: 4,505 M -> 4,683 M
+//! instructions for the frame (4,938 M with the runs' offsets precomputed
+//! per ray: worse register use), 0.71 -> 0.73 s. Reverted.
+//!
+//! The layer `l0` by a binary search with multiplications instead of the
+//! two 64-bit divisions: 6 % slower over the whole process (paired runs,
+//! median), the divisions' latency hides behind the set-up. Reverted.
+//!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
 

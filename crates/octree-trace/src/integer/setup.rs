@@ -294,8 +294,12 @@ impl Setup {
         let root = self.root_seg(ray);
         let d = cell.depth() as u32;
         let edge = cell.edge() as i64;
+        let shift = cell.edge().trailing_zeros();
         let o = cell.origin();
-        // The cell's lowest corner in the mirrored frame, in units of its edge.
+        // The cell's lowest corner in the mirrored frame, in units of its
+        // edge (`lo` is a non-negative multiple of the edge, a power of
+        // two: a shift, not the 64-bit division it was, whose latency the
+        // exact schedule paid three times a pixel).
         let k = |axis_k: usize| -> i64 {
             let orig = o[self.axes[axis_k]] as i64;
             let lo = if self.mirror[axis_k] {
@@ -303,7 +307,7 @@ impl Setup {
             } else {
                 orig
             };
-            lo / edge
+            lo >> shift
         };
         let (ku, kv, kw) = (k(0), k(1), k(2));
         // i64 suffices: `IndexRay` keeps the root points within
