@@ -386,6 +386,54 @@ mod tests {
         assert!(frames[0].how.iter().all(|&h| h == Provenance::Traced));
     }
 
+    /// The colour a tile reuses for a pixel that hits its predecessor's leaf
+    /// (`TileOut::put`) is that leaf's own colour: every hit pixel of the
+    /// full and the exact schedule equals `Shading::shade_leaf` of its leaf,
+    /// on a frame where many neighbours share a leaf.
+    #[test]
+    fn a_reused_colour_is_the_leafs_own() {
+        let tree = sphere_tree();
+        let cam = Camera::new([0.3, 0.4, 3.0], [0.0; 3], [0.0, 1.0, 0.0], 50.0, 240, 180).unwrap();
+        let shading = Shading::default();
+        assert!(shading.colour_per_leaf(&tree));
+        let opts = RenderOptions {
+            threads: 2,
+            want_depth: false,
+            want_ids: true,
+            surface: false,
+        };
+        for schedule in [&FullSchedule as &dyn Schedule, &crate::ExactSchedule::default()] {
+            let f = render(&tree, &cam, &shading, schedule, &opts).unwrap();
+            let ids = f.ids.as_ref().unwrap();
+            let mut repeats = 0;
+            for (i, &leaf) in ids.iter().enumerate() {
+                if leaf == crate::MISS {
+                    continue;
+                }
+                repeats += (i > 0 && ids[i - 1] == leaf) as u32;
+                let own = shading.shade_leaf(
+                    &tree,
+                    leaf,
+                    octree_core::NodeKind::BoundaryVoxel,
+                    &octree_core::CellBox::ROOT,
+                    [0.0; 3],
+                    [0.0, 0.0, 1.0],
+                );
+                assert_eq!(
+                    f.rgb[3 * i..3 * i + 3],
+                    own,
+                    "{} pixel {i} leaf {leaf}",
+                    schedule.name()
+                );
+            }
+            assert!(
+                repeats > 1000,
+                "{}: only {repeats} pixels share their predecessor's leaf",
+                schedule.name()
+            );
+        }
+    }
+
     #[test]
     fn count_effective_is_the_per_pixel_test() {
         let tree = sphere_tree();

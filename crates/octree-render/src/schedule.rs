@@ -212,6 +212,12 @@ pub struct TileOut {
     depth: Vec<f32>,
     how: Vec<Provenance>,
     stats: TileStats,
+    /// The last leaf [`TileOut::put`] shaded, and its colour: when a
+    /// frame's colour is a function of the leaf alone
+    /// ([`Shading::colour_per_leaf`]), a pixel that hits the leaf its
+    /// predecessor hit takes that colour without shading again.
+    last_leaf: u32,
+    last_colour: [u8; 3],
 }
 
 impl TileOut {
@@ -225,6 +231,8 @@ impl TileOut {
             depth: vec![f32::INFINITY; n],
             how: vec![Provenance::NotWritten; n],
             stats: TileStats::default(),
+            last_leaf: MISS,
+            last_colour: background,
         }
     }
 
@@ -305,7 +313,24 @@ impl TileOut {
             TraceOrigin::Root
         };
         self.record(res, origin);
-        self.write(px, py, ctx.resolve(res, how));
+        // The same colour bits either way: shading is a function of the
+        // leaf alone here, and adjacent pixels often hit the same voxel.
+        let pixel = match &res.hit {
+            Some(h) if ctx.colour_per_leaf && h.leaf == self.last_leaf && res.ray.index.is_some() => Pixel {
+                colour: self.last_colour,
+                leaf: h.leaf,
+                depth: h.t as f32,
+                how,
+            },
+            _ => {
+                let p = ctx.resolve(res, how);
+                if ctx.colour_per_leaf && p.leaf != MISS {
+                    (self.last_leaf, self.last_colour) = (p.leaf, p.colour);
+                }
+                p
+            }
+        };
+        self.write(px, py, pixel);
     }
 
     /// Colour written at `(px, py)` so far.
@@ -348,6 +373,9 @@ pub struct FrameContext<'a> {
     /// The top of the tree as a grid: every ray traced from the root starts
     /// below it ([`octree_trace::trace_grid`]).
     grid: TopGrid<'a>,
+    /// Whether a hit's colour depends on its leaf alone (a stored normal or
+    /// a precomputed diffuse term, not the face the ray entered by).
+    colour_per_leaf: bool,
 }
 
 impl<'a> FrameContext<'a> {
@@ -359,6 +387,7 @@ impl<'a> FrameContext<'a> {
             shading,
             surface: false,
             grid: TopGrid::new(tree, GRID_DEPTH),
+            colour_per_leaf: shading.colour_per_leaf(tree),
         }
     }
 

@@ -71,6 +71,14 @@ impl Shading {
         Ok(())
     }
 
+    /// Whether [`Shading::shade_leaf`] on `tree` depends on the leaf alone
+    /// (not on its cell or the ray): a stored normal, or the precomputed
+    /// diffuse term.
+    pub fn colour_per_leaf(&self, tree: &Tree) -> bool {
+        let ch = tree.channels();
+        ch.normal.is_some() || (self.lighting == Lighting::Precomputed && ch.diffuse.is_some())
+    }
+
     /// The colour of leaf `leaf` (of kind `kind`, cell `cell`) seen along the
     /// integer-frame ray `origin + t dir`. The tree must have passed
     /// [`Shading::check`]. O(lights), no allocation.
