@@ -212,12 +212,24 @@ pub struct TileOut {
     depth: Vec<f32>,
     how: Vec<Provenance>,
     stats: TileStats,
-    /// The last leaf [`TileOut::put`] shaded, and its colour: when a
-    /// frame's colour is a function of the leaf alone
-    /// ([`Shading::colour_per_leaf`]), a pixel that hits the leaf its
-    /// predecessor hit takes that colour without shading again.
-    last_leaf: u32,
-    last_colour: [u8; 3],
+    /// The last leaf [`TileOut::put`] shaded, and its colour
+    /// ([`FrameContext::resolve_after`]).
+    last: Shaded,
+}
+
+/// A leaf and the colour it was shaded with ([`MISS`]: none yet).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Shaded {
+    leaf: u32,
+    colour: [u8; 3],
+}
+
+impl Shaded {
+    /// Nothing shaded yet.
+    const NONE: Shaded = Shaded {
+        leaf: MISS,
+        colour: [0; 3],
+    };
 }
 
 impl TileOut {
@@ -231,8 +243,7 @@ impl TileOut {
             depth: vec![f32::INFINITY; n],
             how: vec![Provenance::NotWritten; n],
             stats: TileStats::default(),
-            last_leaf: MISS,
-            last_colour: background,
+            last: Shaded::NONE,
         }
     }
 
@@ -313,23 +324,7 @@ impl TileOut {
             TraceOrigin::Root
         };
         self.record(res, origin);
-        // The same colour bits either way: shading is a function of the
-        // leaf alone here, and adjacent pixels often hit the same voxel.
-        let pixel = match &res.hit {
-            Some(h) if ctx.colour_per_leaf && h.leaf == self.last_leaf && res.ray.index.is_some() => Pixel {
-                colour: self.last_colour,
-                leaf: h.leaf,
-                depth: h.t as f32,
-                how,
-            },
-            _ => {
-                let p = ctx.resolve(res, how);
-                if ctx.colour_per_leaf && p.leaf != MISS {
-                    (self.last_leaf, self.last_colour) = (p.leaf, p.colour);
-                }
-                p
-            }
-        };
+        let pixel = ctx.resolve_after(res, how, &mut self.last);
         self.write(px, py, pixel);
     }
 
@@ -486,9 +481,7 @@ impl<'a> FrameContext<'a> {
     /// Does not record anything: pass the result to [`TileOut::put`].
     #[inline]
     pub fn trace_pixel(&self, px: u32, py: u32) -> PixelResult {
-        let mut res = PixelResult::untraced(self.pixel_ray(px, py));
-        self.trace_into(&mut res);
-        res
+        self.trace_pixel_ray(self.pixel_ray(px, py))
     }
 
     /// [`FrameContext::trace_pixel`] of a ray already made.
@@ -512,11 +505,30 @@ impl<'a> FrameContext<'a> {
     /// The shaded pixel for a traversal's result.
     #[inline]
     pub fn resolve(&self, res: &PixelResult, how: Provenance) -> Pixel {
+        let mut none = Shaded::NONE;
+        self.resolve_after(res, how, &mut none)
+    }
+
+    /// [`FrameContext::resolve`] after the pixel whose leaf and colour
+    /// `last` holds, which it updates: when the frame's colour is a function
+    /// of the leaf alone ([`Shading::colour_per_leaf`]) a hit on `last`'s
+    /// leaf takes `last`'s colour, the same bits without shading again
+    /// (adjacent pixels often hit the same voxel).
+    #[inline]
+    pub(crate) fn resolve_after(&self, res: &PixelResult, how: Provenance, last: &mut Shaded) -> Pixel {
         match (&res.hit, &res.ray.index) {
             (Some(h), Some(r)) => Pixel {
-                colour: self
-                    .shading
-                    .shade_leaf(self.tree, h.leaf, h.kind, &h.cell, r.origin(), r.dir()),
+                colour: if self.colour_per_leaf && h.leaf == last.leaf {
+                    last.colour
+                } else {
+                    let colour = self
+                        .shading
+                        .shade_leaf(self.tree, h.leaf, h.kind, &h.cell, r.origin(), r.dir());
+                    if self.colour_per_leaf {
+                        *last = Shaded { leaf: h.leaf, colour };
+                    }
+                    colour
+                },
                 leaf: h.leaf,
                 depth: h.t as f32,
                 how,
