@@ -86,14 +86,15 @@
 //! `u` and of `v` indices by shifts, the box between two corners by one
 //! cross product, the ties as above), a node among them walked with the
 //! one walk. Exact on every grid suite, node visits 4.87 -> 2.65 a pixel,
-//! but the enumeration cost ~330 instructions per cell entry against the
-//! ~340 of the two levels of state bytes it replaced: 4,505 M -> 4,683 M
-//! instructions for the frame (4,938 M with the runs' offsets precomputed
-//! per ray: worse register use), 0.71 -> 0.73 s. Reverted.
+//! but the enumeration's own code took 831 M instructions for its 2.2 M
+//! cell entries (~380 each), what the 2.26 node visits of a missed cell
+//! cost at ~168 a visit: 4,505 M -> 4,683 M instructions for the frame
+//! (4,938 M with the runs' offsets precomputed per ray), 0.71 -> 0.73 s.
+//! Reverted.
 //!
 //! The layer `l0` by a binary search with multiplications instead of the
 //! two 64-bit divisions: 6 % slower over the whole process (paired runs,
-//! median), the divisions' latency hides behind the set-up. Reverted.
+//! median). Reverted.
 //!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
