@@ -3,9 +3,11 @@
 //! PNG equals `octree render` of the printed camera pixel for pixel.
 //!
 //! The window tests need `Xvfb` and `xdotool` (Debian packages `xvfb` and
-//! `xdotool`); `.ci/run` installs them and runs them with `--ignored`
-//! (`cargo test -p octree-cli --test viewer -- --ignored`). Without them
-//! those tests fail, they do not skip. The no-display test runs everywhere.
+//! `xdotool`); `.ci/run` installs them and runs them with `--ignored`, from
+//! its build of the command with the `gpu` and `mpi` features (by hand,
+//! with or without them: `cargo test -p octree-cli --test viewer --
+//! --ignored`). Without the packages those tests fail, they do not skip.
+//! The no-display test runs everywhere.
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
