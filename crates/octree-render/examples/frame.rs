@@ -6,7 +6,8 @@
 //! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|rays|effective] [WIDTH HEIGHT]`
 //! (`rays`: only the pixel rays, made and not traced, timed alone;
 //! `effective`: only the effective-ray count)
-//! (`CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
+//! (`BLOCK=n` for the exact schedule with `n x n` blocks instead of
+//! `EXACT_BLOCK`; `CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
 //! iso512's).
 
 use octree_core::Tree;
@@ -38,7 +39,12 @@ fn main() {
     let cam = Camera::new([c[0], c[1], c[2]], [c[3], c[4], c[5]], [0.0, 0.0, 1.0], c[6], w, h).expect("camera");
     let sh = Shading::default();
     let full = FullSchedule;
-    let exact = ExactSchedule::new(EXACT_BLOCK);
+    let exact = ExactSchedule::new(
+        std::env::var("BLOCK")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(EXACT_BLOCK),
+    );
     let s: &dyn Schedule = if which == "exact" { &exact } else { &full };
     let o = RenderOptions {
         threads: std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1),

@@ -96,6 +96,19 @@
 //! two 64-bit divisions: 6 % slower over the whole process (paired runs,
 //! median). Reverted.
 //!
+//! The tight box of each node cell's occupied leaves (2026-12-24, iso512
+//! frame, callgrind on a 2-core family-23 EPYC): before a node cell is
+//! walked, its line is tested against the closed box of the cell's occupied
+//! leaves (six cross-multiplied comparisons in the cell's frame, exact and
+//! conservative: a line that meets an occupied leaf meets the box). 43 % of
+//! the 2.2 M cell entries were culled and node visits fell from 4.87 to 4.10
+//! a pixel (the dead ends at depth 4 from 676 K to 40 K), but the test as
+//! written (the box mirrored into the set-up's frame per entry) cost ~77
+//! instructions an entry: the walk's instructions fell by ~181 M and the
+//! grid's own rose by ~170 M, and filling the boxes took ~250 M a frame (a
+//! pass over every leaf). Reverted. (Estimated, not measured: a per-tree
+//! box table and a test of ~35 instructions would save ~2 %.)
+//!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
 
@@ -392,16 +405,16 @@ fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut S
         };
     }
     loop {
-        // The plane the line crosses next: one of them when no two
-        // crossings can coincide (no decision is 0) ...
-        if a != 0 && b != 0 && c != 0 {
-            if a < 0 && (b > 0 || c < 0) {
-                step_u!();
-            } else if b < 0 {
-                step_v!();
-            } else {
-                step_w!();
-            }
+        // The plane the line crosses next: the one crossed strictly first
+        // when there is one (`u` before `w`, and before `v` either directly
+        // or because `v` comes after `w`; the same for `v`; `w` before both)
+        // ...
+        if a < 0 && (b > 0 || c < 0) {
+            step_u!();
+        } else if b < 0 && (a > 0 || c > 0) {
+            step_v!();
+        } else if a > 0 && b > 0 {
+            step_w!();
         } else {
             // ... else every plane of the tie at once.
             let su = (a <= 0) & (c <= 0);

@@ -42,7 +42,12 @@ impl Setup {
         // (Returning `cand` early when the candidates share one uv quarter of
         // a box known to be crossed is exact too, and saves ~150 instructions
         // per ray, but measured slower: 301 vs 274 ns/ray, as the branch is
-        // unpredictable. Branch-free, the test costs ~30 instructions.)
+        // unpredictable. Branch-free, the test costs ~30 instructions. In the
+        // same way, the walk testing a child's `uw`/`vw` candidates against
+        // its mask first and skipping this `uv` part for dead ends took 1.3 %
+        // fewer instructions for the iso512 frame, 4,445 M -> 4,388 M, and
+        // ran 1-2 % slower: paired whole-process runs, medians 1.021 and
+        // 1.013 of the time, 8 and 10 pairs; reverted.)
         if du == 0 || dv == 0 {
             // A constant coordinate's interval is the whole line.
             return cand;
