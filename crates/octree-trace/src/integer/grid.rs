@@ -109,6 +109,21 @@
 //! pass over every leaf). Reverted. (Estimated, not measured: a per-tree
 //! box table and a test of ~35 instructions would save ~2 %.)
 //!
+//! Bricks at the bottom instead (2026-12-24, same frame and machine): each
+//! node three levels above the deepest cells (iso512: depth 6, 17,997
+//! nodes) with its `8^3` cells as a 512-bit mask (1.15 MB), crossed by this
+//! line walk with `N = 8` from `enter` and, in the exact schedule's resume,
+//! over the whole of `P`'s box at that depth (its cells before `P` are empty
+//! by the premise); a set cell resolved by following its index bits down the
+//! node's children. Node visits a pixel: full tracing 4.87 -> 3.19, the exact
+//! schedule 3.05 -> 1.75. Instructions: full 4,359 M -> 4,449 M, exact
+//! 3,040 M -> 3,203 M, of which filling the masks took 180 M a frame: the
+//! traversal itself -90 M (-2 %) and -17 M. A brick walk cost ~456
+//! instructions (1.28 M of them in the exact frame, ~9 steps each at ~25),
+//! what the two or three octree visits it replaced cost: the octree culls
+//! the empty part of a box by its hierarchy, the line walk steps through
+//! it. Reverted (not run through the suites).
+//!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
 
