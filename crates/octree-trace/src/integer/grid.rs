@@ -22,9 +22,10 @@
 //! keeps three decisions: `a = nu - (iw + 1) du` (the next `u` plane comes
 //! before the next `w` plane when `a < 0`), `b` the same for `v`, and
 //! `c = nu dv - nv du` (`u` before `v` when `c < 0`), the crossings compared
-//! by cross-multiplying; a step adds a constant to two of them. When no
-//! decision is 0 no two crossings coincide and one plane comes first; a 0
-//! is a tie, where every plane of the tie is crossed at once (below). The
+//! by cross-multiplying; a step adds a constant to two of them. When the
+//! signs show one plane crossed strictly before the other two, the walk
+//! steps across it; otherwise the first crossings tie (a decision between
+//! them is 0) and every plane of the tie is crossed at once (below). The
 //! walk starts just before the lower plane of the first layer where the
 //! line can be inside the grid (a coordinate that rises into the grid is
 //! below it before that layer) and emits the grid's cells in the order the
