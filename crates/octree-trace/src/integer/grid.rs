@@ -125,6 +125,12 @@
 //! the empty part of a box by its hierarchy, the line walk steps through
 //! it. Reverted (not run through the suites).
 //!
+//! The walk in two loops, the second once the line is inside the grid on
+//! every axis and testing only the index just stepped for the exit
+//! (2026-12-24): 4,359 M -> 4,304 M instructions for the iso512 frame, and
+//! 1.018 and 1.014 of the time in paired whole-process runs (medians, 12 and
+//! 20 pairs; the pairs ranged 0.80-1.33). Reverted: more code, no time shown.
+//!
 //! Rays that start inside the cube (a clipped start) are traced by
 //! [`super::trace`]; the grid's walk is for the whole line.
 
