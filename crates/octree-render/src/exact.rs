@@ -25,7 +25,7 @@ use crate::schedule::{FrameContext, PixelResult, Provenance, Schedule, Tile, Til
 /// city 0.352 / 0.298 / 0.303 (full 0.566), MRI 0.243 / 0.203 / 0.208
 /// (full 0.449): a cone per 8x8 block costs a quarter of the searches of
 /// 4x4 and proves almost as much. On issue 12's iso512 frame (callgrind,
-/// 2026-12-24): 3,525 M instructions with 4x4 blocks against 3,040 M with
+/// 2026-12-23): 3,525 M instructions with 4x4 blocks against 3,040 M with
 /// 8x8 (traversal nodes a pixel 2.21 against 2.75, cone-search nodes 1.10
 /// against 0.30); splitting only the blocks whose left or upper neighbour's
 /// pixels took more than 3, 5, 8 or 12 node visits each into four 4x4 cones:

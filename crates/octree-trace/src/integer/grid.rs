@@ -97,7 +97,7 @@
 //! two 64-bit divisions: 6 % slower over the whole process (paired runs,
 //! median). Reverted.
 //!
-//! The tight box of each node cell's occupied leaves (2026-12-24, iso512
+//! The tight box of each node cell's occupied leaves (2026-12-23, iso512
 //! frame, callgrind on a 2-core family-23 EPYC): before a node cell is
 //! walked, its line is tested against the closed box of the cell's occupied
 //! leaves (six cross-multiplied comparisons in the cell's frame, exact and
@@ -110,7 +110,7 @@
 //! pass over every leaf). Reverted. (Estimated, not measured: a per-tree
 //! box table and a test of ~35 instructions would save ~2 %.)
 //!
-//! Bricks at the bottom instead (2026-12-24, same frame and machine): each
+//! Bricks at the bottom instead (2026-12-23, same frame and machine): each
 //! node three levels above the deepest cells (iso512: depth 6, 17,997
 //! nodes) with its `8^3` cells as a 512-bit mask (1.15 MB), crossed by this
 //! line walk with `N = 8` from `enter` and, in the exact schedule's resume,
