@@ -22,7 +22,7 @@ fn main() {
     let which = args.get(1).map(String::as_str).unwrap_or("full");
     let w: u32 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1600);
     let h: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1200);
-    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let reps: usize = env_or("REPS", 3);
     let tree = Tree::load(std::path::Path::new(path)).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(1)
@@ -39,15 +39,10 @@ fn main() {
     let cam = Camera::new([c[0], c[1], c[2]], [c[3], c[4], c[5]], [0.0, 0.0, 1.0], c[6], w, h).expect("camera");
     let sh = Shading::default();
     let full = FullSchedule;
-    let exact = ExactSchedule::new(
-        std::env::var("BLOCK")
-            .ok()
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(EXACT_BLOCK),
-    );
+    let exact = ExactSchedule::new(env_or("BLOCK", EXACT_BLOCK));
     let s: &dyn Schedule = if which == "exact" { &exact } else { &full };
     let o = RenderOptions {
-        threads: std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
+        threads: env_or("THREADS", 1),
         ..Default::default()
     };
     if which == "effective" {
@@ -103,4 +98,10 @@ fn main() {
         "{which} {w}x{h}: best {best:.4} s of {reps}, {:.2} nodes per pixel",
         nodes as f64 / (w as f64 * h as f64)
     );
+}
+
+/// The environment variable `name` parsed, or `default` when it is unset or
+/// does not parse.
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
 }

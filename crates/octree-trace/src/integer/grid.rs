@@ -107,8 +107,7 @@
 //! written (the box mirrored into the set-up's frame per entry) cost ~77
 //! instructions an entry: the walk's instructions fell by ~181 M and the
 //! grid's own rose by ~170 M, and filling the boxes took ~250 M a frame (a
-//! pass over every leaf). Reverted. (Estimated, not measured: a per-tree
-//! box table and a test of ~35 instructions would save ~2 %.)
+//! pass over every leaf). Reverted.
 //!
 //! Bricks at the bottom instead (2026-12-23, same frame and machine): each
 //! node three levels above the deepest cells (iso512: depth 6, 17,997
