@@ -3,8 +3,9 @@
 //! per-pixel cost (ray set-up, traversal, shading, pixel writes) as a user's
 //! render pays it. Instructions per pixel are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * width * height)`.
-//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|rays|effective] [WIDTH HEIGHT]`
-//! (`rays`: only the pixel rays, made and not traced, timed alone;
+//! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|trace|rays|effective] [WIDTH HEIGHT]`
+//! (`trace`: the traversal alone, the rays made first, on `OCTANT_SIMD`'s path;
+//! `rays`: only the pixel rays, made and not traced, timed alone;
 //! `effective`: only the effective-ray count)
 //! (`BLOCK=n` for the exact schedule with `n x n` blocks instead of
 //! `EXACT_BLOCK`; `CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
@@ -58,6 +59,55 @@ fn main() {
             best = best.min(t0.elapsed().as_secs_f64());
         }
         println!("effective {w}x{h}: best {best:.4} s of {reps} ({count} effective rays)");
+        return;
+    }
+    if which == "trace" {
+        // The traversal alone, one thread: the frame's rays made first (in
+        // 4x2-pixel packets), then traced through the packet kernel on the
+        // process's path (`OCTANT_SIMD`), or one at a time through the grid
+        // on the scalar path, as full tracing traces them.
+        let ctx = octree_render::FrameContext::new(&tree, &cam, &sh);
+        let tile = octree_render::Tile {
+            x0: 0,
+            y0: 0,
+            width: w,
+            height: h,
+        };
+        let tr = ctx.tile_rays(tile);
+        let mut rays = Vec::new();
+        for by in (0..h).step_by(2) {
+            for bx in (0..w).step_by(4) {
+                for py in by..(by + 2).min(h) {
+                    for px in bx..(bx + 4).min(w) {
+                        rays.extend(tr.pixel_ray(px, py).index);
+                    }
+                }
+            }
+        }
+        let simd = octree_trace::Simd::active();
+        let grid = octree_trace::TopGrid::new(&tree, 4);
+        let mut hits = vec![None; rays.len()];
+        let mut stats = vec![octree_trace::Stats::default(); rays.len()];
+        let mut best = f64::INFINITY;
+        for _ in 0..reps {
+            let t0 = std::time::Instant::now();
+            if simd == octree_trace::Simd::Scalar {
+                for ((r, h), s) in rays.iter().zip(&mut hits).zip(&mut stats) {
+                    *h = octree_trace::trace_grid(&grid, r, s);
+                }
+            } else {
+                for ((r, h), s) in rays.chunks(8).zip(hits.chunks_mut(8)).zip(stats.chunks_mut(8)) {
+                    octree_trace::trace_packet_on(simd, &tree, r, h, s);
+                }
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        let n = hits.iter().filter(|h| h.is_some()).count();
+        println!(
+            "trace {w}x{h} {}: best {best:.4} s of {reps} ({n} hits of {} rays)",
+            simd.name(),
+            rays.len()
+        );
         return;
     }
     if which == "rays" {

@@ -21,9 +21,10 @@
 //!
 //! Not here: threads and timing (see `render`), shading rules (see `shade`).
 
+use octree_core::{CellBox, NodeKind};
 use octree_core::{Frame, ROOT_EDGE, Tree};
 use octree_trace::surface::Refine;
-use octree_trace::{Hit, IndexRay, Resume, Stats, TopGrid, WorldRay};
+use octree_trace::{Hit, IndexRay, LeafFilter, PACKET_LANES, Resume, Simd, Stats, TopGrid, WorldRay};
 
 use crate::camera::Camera;
 use crate::math::slab_entry;
@@ -338,6 +339,11 @@ impl TileOut {
         self.leaf[self.index(px, py)]
     }
 
+    /// Hit distance written at `(px, py)` so far (`+inf` if none).
+    pub fn depth(&self, px: u32, py: u32) -> f32 {
+        self.depth[self.index(px, py)]
+    }
+
     /// Provenance of `(px, py)` so far.
     pub fn how(&self, px: u32, py: u32) -> Provenance {
         self.how[self.index(px, py)]
@@ -371,6 +377,9 @@ pub struct FrameContext<'a> {
     /// Whether a hit's colour depends on its leaf alone (a stored normal or
     /// a precomputed diffuse term, not the face the ray entered by).
     colour_per_leaf: bool,
+    /// The packet kernel's path for full tracing ([`Simd::Scalar`]: one
+    /// ray at a time through the grid).
+    simd: Simd,
 }
 
 impl<'a> FrameContext<'a> {
@@ -383,6 +392,76 @@ impl<'a> FrameContext<'a> {
             surface: false,
             grid: TopGrid::new(tree, GRID_DEPTH),
             colour_per_leaf: shading.colour_per_leaf(tree),
+            simd: Simd::active(),
+        }
+    }
+
+    /// With full tracing on the packet kernel's path `simd` instead of the
+    /// process's ([`Simd::active`]); [`Simd::Scalar`] traces one ray at a
+    /// time through the grid. Every path gives the same hits, so the same
+    /// image; the node counts differ (see [`FullSchedule`]).
+    ///
+    /// # Panics
+    /// If this CPU lacks `simd` ([`Simd::available`]).
+    pub fn with_simd(mut self, simd: Simd) -> FrameContext<'a> {
+        assert!(simd.available(), "this CPU lacks the {} path", simd.name());
+        self.simd = simd;
+        self
+    }
+
+    /// The packet kernel's path full tracing takes.
+    pub fn simd(&self) -> Simd {
+        self.simd
+    }
+
+    /// [`FrameContext::trace_into`] of up to [`PACKET_LANES`] results at
+    /// once, through the packet kernel on [`FrameContext::simd`]: the same
+    /// hits (refined alike) as one at a time, each ray's counters those of
+    /// its single walk from the root.
+    pub fn trace_packet_into(&self, res: &mut [PixelResult]) {
+        assert!(res.len() <= PACKET_LANES, "at most {PACKET_LANES} rays a packet");
+        for r in res.iter_mut() {
+            r.hit = None;
+        }
+        let Some(any) = res.iter().find_map(|r| r.ray.index) else {
+            return;
+        };
+        let mut rays = [any; PACKET_LANES];
+        let mut which = [0usize; PACKET_LANES];
+        let mut n = 0;
+        for (i, r) in res.iter().enumerate() {
+            if let Some(ray) = r.ray.index {
+                rays[n] = ray;
+                which[n] = i;
+                n += 1;
+            }
+        }
+        let mut hits = [None; PACKET_LANES];
+        let mut stats = [Stats::default(); PACKET_LANES];
+        if self.surface {
+            let mut filters: [LaneRefine<'a>; PACKET_LANES] =
+                std::array::from_fn(|k| LaneRefine(if k < n { self.refine(&rays[k]) } else { None }));
+            octree_trace::trace_packet_with_on(
+                self.simd,
+                self.tree,
+                &rays[..n],
+                &mut filters[..n],
+                &mut hits[..n],
+                &mut stats[..n],
+            );
+            for k in 0..n {
+                if let (Some(h), Some(r)) = (hits[k], &filters[k].0) {
+                    hits[k] = Some(r.apply(h));
+                }
+            }
+        } else {
+            octree_trace::trace_packet_on(self.simd, self.tree, &rays[..n], &mut hits[..n], &mut stats[..n]);
+        }
+        for k in 0..n {
+            let r = &mut res[which[k]];
+            r.hit = hits[k];
+            r.stats.nodes_visited += stats[k].nodes_visited;
+            r.stats.leaves_tested += stats[k].leaves_tested;
         }
     }
 
@@ -566,6 +645,17 @@ fn meets_cube(o: [f64; 3], d: [f64; 3]) -> bool {
     slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
 }
 
+/// A lane's surface-plane filter in a packet: every leaf is the hit where
+/// there is none.
+struct LaneRefine<'a>(Option<Refine<'a>>);
+
+impl LeafFilter for LaneRefine<'_> {
+    #[inline]
+    fn accept(&mut self, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
+        self.0.as_mut().is_none_or(|r| r.accept(leaf, kind, cell))
+    }
+}
+
 /// The pixel rays of one tile ([`FrameContext::tile_rays`]).
 pub struct TileRays<'a> {
     camera: &'a Camera,
@@ -650,15 +740,44 @@ impl Schedule for FullSchedule {
 
     fn render_tile(&self, ctx: &FrameContext<'_>, tile: Tile, out: &mut TileOut) {
         let rays = ctx.tile_rays(tile);
-        for py in tile.y0..tile.y0 + tile.height {
-            for px in tile.x0..tile.x0 + tile.width {
-                let mut res = PixelResult::untraced(rays.pixel_ray(px, py));
-                ctx.trace_into(&mut res);
-                out.put(ctx, px, py, &res, Provenance::Traced);
+        if ctx.simd() == Simd::Scalar {
+            for py in tile.y0..tile.y0 + tile.height {
+                for px in tile.x0..tile.x0 + tile.width {
+                    let mut res = PixelResult::untraced(rays.pixel_ray(px, py));
+                    ctx.trace_into(&mut res);
+                    out.put(ctx, px, py, &res, Provenance::Traced);
+                }
+            }
+            return;
+        }
+        // Packets of PACKET_W x PACKET_H pixels (fewer at the tile's edges).
+        let (x1, y1) = (tile.x0 + tile.width, tile.y0 + tile.height);
+        for by in (tile.y0..y1).step_by(PACKET_H as usize) {
+            for bx in (tile.x0..x1).step_by(PACKET_W as usize) {
+                let mut at = [(bx, by); PACKET_LANES];
+                let mut n = 0;
+                for py in by..(by + PACKET_H).min(y1) {
+                    for px in bx..(bx + PACKET_W).min(x1) {
+                        at[n] = (px, py);
+                        n += 1;
+                    }
+                }
+                let mut res: [PixelResult; PACKET_LANES] =
+                    std::array::from_fn(|k| PixelResult::untraced(rays.pixel_ray(at[k].0, at[k].1)));
+                ctx.trace_packet_into(&mut res[..n]);
+                for (r, &(px, py)) in res[..n].iter().zip(&at) {
+                    out.put(ctx, px, py, r, Provenance::Traced);
+                }
             }
         }
     }
 }
+
+/// A packet's pixels in full tracing: `PACKET_W x PACKET_H = PACKET_LANES`.
+const PACKET_W: u32 = 4;
+/// See [`PACKET_W`].
+const PACKET_H: u32 = 2;
+const _: () = assert!((PACKET_W * PACKET_H) as usize == PACKET_LANES);
 
 #[cfg(test)]
 mod tests {

@@ -1,19 +1,41 @@
-//! The packet walk (`trace_packet`) against the exact reference and the
-//! single walk: every suite of `suites` run with `testing::packet_trace`,
-//! which traces each ray as one lane of a packet of eight (seven shifted
-//! neighbours, one of them reversed) and fails when any lane's hit or node
-//! count differs from `integer::trace`'s; the reference checks the ray's
-//! own lane. Small cubes exhaustively, random trees to depth 14 with the
-//! hard rays, the structural scenes, generic rays, the 48 symmetries.
+//! The packet kernel (`trace_packet_on`) against the exact reference and
+//! the single walk, on every SIMD path this CPU has (the portable one
+//! always; AVX2 and AVX-512 where the CPU has them, the others named as
+//! skipped by `simd_paths_this_cpu_runs`): every suite of `suites` run with
+//! `testing::packet_trace`, which traces each ray as one lane of a packet of
+//! eight (seven shifted neighbours, one of them reversed) on each path and
+//! fails when any lane's hit or node count differs from `integer::trace`'s;
+//! the reference checks the ray's own lane. Small cubes exhaustively,
+//! random trees to depth 14 with the hard rays, the structural scenes,
+//! generic rays, the 48 symmetries.
 
 mod suites;
 
 use octree_core::Form;
-use octree_trace::testing::{aimed_ray, compare, hard_rays, packet_trace, random_ray, random_tree};
-use octree_trace::{IndexRay, PACKET_LANES, Stats, reference, trace, trace_packet, trace_packet_with, trace_with};
+use octree_trace::testing::{aimed_ray, compare, hard_rays, packet_trace, random_ray, random_tree, simd_paths};
+use octree_trace::{
+    IndexRay, PACKET_LANES, Simd, Stats, reference, trace, trace_packet_on, trace_packet_with_on, trace_with,
+};
 use suites::Reject;
 
 suites::stand_in_suites!(packet_trace);
+
+/// Which paths the suites here ran: the portable one always, and the ones
+/// this CPU lacks named (as skipped) in the test's output.
+#[test]
+fn simd_paths_this_cpu_runs() {
+    let paths = simd_paths();
+    assert_eq!(paths[0], Simd::Scalar);
+    for p in Simd::ALL {
+        if p.available() {
+            assert!(paths.contains(&p));
+            println!("packet kernel path {}: tested", p.name());
+        } else {
+            println!("packet kernel path {}: skipped, this CPU lacks it", p.name());
+        }
+    }
+    assert!(paths.contains(&Simd::detected()));
+}
 
 /// Random trees of every depth 0 to 14, both forms; random, aimed and hard
 /// rays in packets of eight as they come (mixed set-ups, starts inside and
@@ -26,19 +48,21 @@ fn random_scenes_in_mixed_packets() {
             let seed = 1000 + 2 * depth as u64 + k as u64;
             let tree = random_tree(seed, depth, 0.4, form);
             let rays = suites::mixed_rays(seed, depth, &tree, 200, 7);
-            let mut hits = vec![None; rays.len()];
-            let mut stats = vec![Stats::default(); rays.len()];
-            trace_packet(&tree, &rays, &mut hits, &mut stats);
-            for (i, ray) in rays.iter().enumerate() {
-                let mut s = Stats::default();
-                assert_eq!(
-                    hits[i],
-                    trace(&tree, ray, &mut s),
-                    "depth {depth} {form:?} ray {i}: {ray:?}"
-                );
-                assert_eq!(stats[i], s, "depth {depth} {form:?} ray {i}: counters");
-                compare(ray, reference::trace(&tree, ray), hits[i])
-                    .unwrap_or_else(|m| panic!("depth {depth} {form:?}: {m}"));
+            for path in simd_paths() {
+                let mut hits = vec![None; rays.len()];
+                let mut stats = vec![Stats::default(); rays.len()];
+                trace_packet_on(path, &tree, &rays, &mut hits, &mut stats);
+                for (i, ray) in rays.iter().enumerate() {
+                    let mut s = Stats::default();
+                    assert_eq!(
+                        hits[i],
+                        trace(&tree, ray, &mut s),
+                        "{path:?} depth {depth} {form:?} ray {i}: {ray:?}"
+                    );
+                    assert_eq!(stats[i], s, "{path:?} depth {depth} {form:?} ray {i}: counters");
+                    compare(ray, reference::trace(&tree, ray), hits[i])
+                        .unwrap_or_else(|m| panic!("{path:?} depth {depth} {form:?}: {m}"));
+                }
             }
             assert!(rays.len() > PACKET_LANES);
         }
@@ -61,38 +85,40 @@ fn filtered_packets_equal_the_filtered_single_walk() {
                 .chain(hard.iter().step_by(11).copied())
                 .collect();
             let filter = Reject::for_ray;
-            for chunk in (0..rays.len()).collect::<Vec<_>>().chunks(PACKET_LANES) {
-                let lane_rays: Vec<IndexRay> = chunk.iter().map(|&i| rays[i]).collect();
-                let mut filters: Vec<Reject> = chunk.iter().map(|&i| filter(i)).collect();
-                let mut hits = vec![None; chunk.len()];
-                let mut stats = vec![Stats::default(); chunk.len()];
-                trace_packet_with(&tree, &lane_rays, &mut filters, &mut hits, &mut stats);
-                for (j, &i) in chunk.iter().enumerate() {
+            for path in simd_paths() {
+                for chunk in (0..rays.len()).collect::<Vec<_>>().chunks(PACKET_LANES) {
+                    let lane_rays: Vec<IndexRay> = chunk.iter().map(|&i| rays[i]).collect();
+                    let mut filters: Vec<Reject> = chunk.iter().map(|&i| filter(i)).collect();
+                    let mut hits = vec![None; chunk.len()];
+                    let mut stats = vec![Stats::default(); chunk.len()];
+                    trace_packet_with_on(path, &tree, &lane_rays, &mut filters, &mut hits, &mut stats);
+                    for (j, &i) in chunk.iter().enumerate() {
+                        let mut f = filter(i);
+                        let mut s = Stats::default();
+                        let single = trace_with(&tree, &rays[i], &mut f, &mut s);
+                        assert_eq!(hits[j], single, "depth {depth} {form:?} ray {i}: {:?}", rays[i]);
+                        assert_eq!(stats[j], s, "depth {depth} {form:?} ray {i}: counters");
+                        assert_eq!(
+                            filters[j].asked, f.asked,
+                            "depth {depth} {form:?} ray {i}: leaves asked"
+                        );
+                    }
+                }
+                // All rays in one call: the chunks after the first find their
+                // filters by the ray's index in the call.
+                let mut filters: Vec<Reject> = (0..rays.len()).map(filter).collect();
+                let mut hits = vec![None; rays.len()];
+                let mut stats = vec![Stats::default(); rays.len()];
+                trace_packet_with_on(path, &tree, &rays, &mut filters, &mut hits, &mut stats);
+                assert!(rays.len() > PACKET_LANES);
+                for (i, ray) in rays.iter().enumerate() {
                     let mut f = filter(i);
                     let mut s = Stats::default();
-                    let single = trace_with(&tree, &rays[i], &mut f, &mut s);
-                    assert_eq!(hits[j], single, "depth {depth} {form:?} ray {i}: {:?}", rays[i]);
-                    assert_eq!(stats[j], s, "depth {depth} {form:?} ray {i}: counters");
-                    assert_eq!(
-                        filters[j].asked, f.asked,
-                        "depth {depth} {form:?} ray {i}: leaves asked"
-                    );
+                    let single = trace_with(&tree, ray, &mut f, &mut s);
+                    assert_eq!(hits[i], single, "one call, depth {depth} {form:?} ray {i}: {ray:?}");
+                    assert_eq!(stats[i], s, "one call, depth {depth} {form:?} ray {i}: counters");
+                    assert_eq!(filters[i].asked, f.asked, "one call, ray {i}: leaves asked");
                 }
-            }
-            // All rays in one call: the chunks after the first find their
-            // filters by the ray's index in the call.
-            let mut filters: Vec<Reject> = (0..rays.len()).map(filter).collect();
-            let mut hits = vec![None; rays.len()];
-            let mut stats = vec![Stats::default(); rays.len()];
-            trace_packet_with(&tree, &rays, &mut filters, &mut hits, &mut stats);
-            assert!(rays.len() > PACKET_LANES);
-            for (i, ray) in rays.iter().enumerate() {
-                let mut f = filter(i);
-                let mut s = Stats::default();
-                let single = trace_with(&tree, ray, &mut f, &mut s);
-                assert_eq!(hits[i], single, "one call, depth {depth} {form:?} ray {i}: {ray:?}");
-                assert_eq!(stats[i], s, "one call, depth {depth} {form:?} ray {i}: counters");
-                assert_eq!(filters[i].asked, f.asked, "one call, ray {i}: leaves asked");
             }
         }
     }

@@ -106,6 +106,9 @@ mod interval;
 mod packet;
 mod seg;
 mod setup;
+// The packet kernel's SIMD paths: the one module allowed `unsafe`.
+#[allow(unsafe_code)]
+mod simd;
 mod state;
 #[cfg(test)]
 mod tests;
@@ -117,9 +120,10 @@ pub(crate) use entry::entry_t;
 use entry::make_hit;
 pub use grid::{GRID_MAX_DEPTH, TopGrid, trace_grid, trace_grid_with};
 pub use lod::{Lod, LodHit, LodTarget, trace_lod};
-pub use packet::{PACKET_LANES, trace_packet, trace_packet_with};
+pub use packet::{PACKET_LANES, trace_packet, trace_packet_on, trace_packet_with, trace_packet_with_on};
 use seg::{ClipSeg, parent_seg};
 use setup::Setup;
+pub use simd::Simd;
 use walk::{First, Mode, Walker};
 
 /// Edge of every box in its local frame, ticks.

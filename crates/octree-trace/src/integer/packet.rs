@@ -1,10 +1,13 @@
-//! Packets: up to eight rays of one set-up walked down the tree together.
+//! The packet kernel: up to eight rays of one set-up walked down the tree
+//! together, each lane's integer arithmetic done side by side in SIMD
+//! registers (`simd.rs` holds the AVX2 and AVX-512 forms of [`Wide`]; the
+//! portable form here is the same arithmetic one lane after another).
 //!
 //! Each lane is the plain walk's ray: its points, state bytes and child
-//! segments are computed exactly as [`super::trace`] computes them, so each
-//! lane's hit, cell, `t` and node count are the single walk's. What the
-//! lanes share is everything that is not per ray: the node loads, the child
-//! loop, the leaf tests, the child-index arithmetic and the recursion.
+//! segments are the values [`super::trace`] computes, so each lane's hit,
+//! cell, `t` and node count are the single walk's. What the lanes share is
+//! everything that is not per ray: the node loads, the child loop, the leaf
+//! tests, the child-index arithmetic and the stack.
 //!
 //! # Order
 //! In the local frame of a set-up every ray travels towards `+` on every
@@ -18,39 +21,24 @@
 //! # Lanes
 //! The lanes' crossed non-empty children travel as one `u64`, lane `l` in
 //! byte `l`: the lanes crossing child `c` are bit `c` of every byte,
-//! gathered by one multiplication ([`lanes_of`]); a lane that hits is
-//! cleared in every byte at once.
+//! gathered by one multiplication ([`lanes_of`]). A lane's vector entries
+//! are computed for every child the packet visits, crossed by that lane or
+//! not; only the lanes crossing it keep the result, and for those the values
+//! lie within the bounds the single walk's arithmetic relies on (`state.rs`),
+//! so each vector operation gives the scalar result exactly (the products
+//! take 32-bit factors: `|E - UM| <= 7E < 2^31`, `0 <= dU <= 6E`). The other
+//! lanes' entries are never read; their table indices are masked so that
+//! every gather stays inside the padded tables.
 //!
-//! Rays that the packet walk does not take (a start inside the cube, a set-up
-//! other than the packet's, a root that is not a node) are traced alone with
-//! [`super::trace`]: the same answer.
-//!
-//! # Measured
-//! `octree-render`'s `examples/frame.rs` on the iso512 tree, 1600x1200, one
-//! thread, best of 5, interleaved with the build before (2-core VM):
-//! - full tracing pixel by pixel 0.565 s, in 4x2-pixel packets 0.529 s
-//!   (-6 %); nodes per pixel unchanged (9.77), images byte-identical.
-//!   Callgrind: 3,163 -> 3,030 instructions per pixel for the whole frame
-//!   (the effective-ray count included, the tree's loading subtracted).
-//!   What is left is each lane's own arithmetic: its state byte
-//!   (`Setup::state_fast`, ~92 instructions, about 10 per ray) and child
-//!   segment. The lanes' fixed-point lines do not meet in one eye, so a box
-//!   crossed by the packet's corner rays is not proven crossed by the
-//!   others; sharing a decision would need a bound on the lanes' spread
-//!   around one lane's arithmetic (untried).
-//! - the exact schedule with its resumed rays replaced by packets from the
-//!   root (cones still culling): 0.411 s against 0.365 s resumed one by one,
-//!   so the exact schedule keeps resuming.
-//! - full tracing one ray at a time through the top grid (`grid.rs`): 0.47 s
-//!   against 0.53 s in packets (callgrind 5,063 M against 5,654 M for the
-//!   frame), so the renderer traces through the grid and no longer uses
-//!   this walk; it stays for callers with coherent batches of rays.
+//! Rays that the kernel does not take (a start inside the cube, a set-up
+//! other than the packet's, a root that is not a node) are traced alone
+//! with [`super::trace`]: the same answer.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
-use super::seg::{Seg, child_seg};
-use super::setup::{POPCOUNT, Setup};
-use super::{BRANCH, LeafFilter, NO_CLIP, make_hit};
+use super::setup::{POPCOUNT, RANK_MIN, Setup, TAB_LEN, TRI_MASK};
+use super::simd::{self, Simd};
+use super::{BRANCH, E, LeafFilter, NO_CLIP, make_hit};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -93,12 +81,236 @@ static SPREAD: [u64; 256] = {
     t
 };
 
-const ZERO: Seg = Seg { a: [0; 2], b: [0; 2] };
+/// Eight lanes of `i64` and the operations the kernel needs. Additions,
+/// subtractions and shifts wrap (only lanes whose values are in bounds are
+/// read); each backend gives the same value in every lane for the same
+/// inputs wherever the kernel reads it.
+pub(super) trait Wide: Copy {
+    /// `x` in every lane.
+    fn splat(x: i64) -> Self;
+    /// The lanes from an array, lane `l` from `x[l]`.
+    fn from_lanes(x: &[i64; PACKET_LANES]) -> Self;
+    /// The lanes as an array.
+    fn lanes(self) -> [i64; PACKET_LANES];
+    /// `self + o`.
+    fn add(self, o: Self) -> Self;
+    /// `self - o`.
+    fn sub(self, o: Self) -> Self;
+    /// `self << 1`.
+    fn shl1(self) -> Self;
+    /// `self << 28`.
+    fn shl28(self) -> Self;
+    /// `floor(self / 2^28)`, exact for `|self| < 2^40`.
+    fn sra28(self) -> Self;
+    /// The product of the lanes' low 32 bits, as signed 32-bit integers.
+    fn mul32(self, o: Self) -> Self;
+    /// Bitwise and.
+    fn and(self, o: Self) -> Self;
+    /// Bitwise or.
+    fn or(self, o: Self) -> Self;
+    /// `-1` in the lanes below zero, else `0`.
+    fn neg_fill(self) -> Self;
+    /// `-1` in the lanes equal to zero, else `0`.
+    fn zero_fill(self) -> Self;
+    /// `table[self & TRI_MASK]` in every lane.
+    fn gather(self, table: &[u8; TAB_LEN]) -> Self;
+    /// The candidate children of the `uw` and `vw` projections (in the low
+    /// byte) from the doubled points `(x0, xm, x1)` of each: `tab_u` and
+    /// `tab_v` at their [`tri`] indices, as `Setup::state_fast` looks them up.
+    #[inline(always)]
+    fn candidates(setup: &Setup, u: [Self; 3], v: [Self; 3]) -> Self {
+        tri(u[0], u[1], u[2])
+            .gather(&setup.tab_u)
+            .and(tri(v[0], v[1], v[2]).gather(&setup.tab_v))
+    }
+    /// Lane `l`'s low byte in byte `l`.
+    fn low_bytes(self) -> u64;
+    /// `self + 1` in the lanes of `lanes`, unchanged in the others.
+    fn count(self, lanes: u8) -> Self;
+}
+
+/// The portable [`Wide`]: one lane after another, no special instructions.
+/// The kernel's logic on every CPU, and what tests compare the SIMD forms
+/// against.
+#[derive(Clone, Copy)]
+pub(super) struct Portable([i64; PACKET_LANES]);
+
+impl Portable {
+    #[inline(always)]
+    fn map(self, f: impl Fn(i64) -> i64) -> Self {
+        Portable(self.0.map(f))
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(i64, i64) -> i64) -> Self {
+        let mut r = self.0;
+        for (x, y) in r.iter_mut().zip(o.0) {
+            *x = f(*x, y);
+        }
+        Portable(r)
+    }
+}
+
+impl Wide for Portable {
+    #[inline(always)]
+    fn splat(x: i64) -> Self {
+        Portable([x; PACKET_LANES])
+    }
+    #[inline(always)]
+    fn from_lanes(x: &[i64; PACKET_LANES]) -> Self {
+        Portable(*x)
+    }
+    #[inline(always)]
+    fn lanes(self) -> [i64; PACKET_LANES] {
+        self.0
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self.zip(o, i64::wrapping_add)
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        self.zip(o, i64::wrapping_sub)
+    }
+    #[inline(always)]
+    fn shl1(self) -> Self {
+        self.map(|x| x.wrapping_shl(1))
+    }
+    #[inline(always)]
+    fn shl28(self) -> Self {
+        self.map(|x| x.wrapping_shl(28))
+    }
+    #[inline(always)]
+    fn sra28(self) -> Self {
+        self.map(|x| x >> 28)
+    }
+    #[inline(always)]
+    fn mul32(self, o: Self) -> Self {
+        self.zip(o, |x, y| (x as i32 as i64) * (y as i32 as i64))
+    }
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
+        self.zip(o, |x, y| x & y)
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        self.zip(o, |x, y| x | y)
+    }
+    #[inline(always)]
+    fn neg_fill(self) -> Self {
+        self.map(|x| x >> 63)
+    }
+    #[inline(always)]
+    fn zero_fill(self) -> Self {
+        self.map(|x| -((x == 0) as i64))
+    }
+    #[inline(always)]
+    fn gather(self, table: &[u8; TAB_LEN]) -> Self {
+        self.map(|x| table[(x & TRI_MASK) as usize] as i64)
+    }
+    #[inline(always)]
+    fn low_bytes(self) -> u64 {
+        self.0
+            .iter()
+            .enumerate()
+            .fold(0, |m, (l, &x)| m | ((x as u8 as u64) << (8 * l)))
+    }
+    #[inline(always)]
+    fn count(self, lanes: u8) -> Self {
+        let mut r = self.0;
+        for (l, x) in r.iter_mut().enumerate() {
+            *x += ((lanes >> l) & 1) as i64;
+        }
+        Portable(r)
+    }
+}
+
+/// The lanes' rays in one box: [`super::seg::Seg`] lane by lane.
+#[derive(Clone, Copy)]
+struct Segs<V> {
+    au: V,
+    av: V,
+    bu: V,
+    bv: V,
+}
+
+/// `setup::rank` in every lane. (Functions, not closures, here and below:
+/// a closure is not always inlined, and a call out of a backend's entry
+/// loses its instructions.)
+#[inline(always)]
+pub(super) fn rank<V: Wide>(x: V) -> V {
+    x.sra28().add(x.add(V::splat(E - 1)).sra28())
+}
+
+/// The [`super::setup::tri`] index of every lane's triple.
+#[inline(always)]
+pub(super) fn tri<V: Wide>(x0: V, xm: V, x1: V) -> V {
+    rank(x0)
+        .mul32(V::splat(42))
+        .add(rank(xm).mul32(V::splat(6)))
+        .add(rank(x1))
+        .add(V::splat(-49 * RANK_MIN))
+}
+
+/// Every lane's state byte in the box of `s` (in its low byte): exactly
+/// `Setup::state_fast` for the lanes that cross the box.
+#[inline(always)]
+fn state<V: Wide>(setup: &Setup, s: &Segs<V>) -> V {
+    let (u0, um, u1) = (s.au.shl1(), s.au.add(s.bu), s.bu.shl1());
+    let (v0, vm, v1) = (s.av.shl1(), s.av.add(s.bv), s.bv.shl1());
+    let cand = V::candidates(setup, [u0, um, u1], [v0, vm, v1]);
+    let (du, dv) = (u1.sub(u0), v1.sub(v0));
+    let e = V::splat(E);
+    let k = e.sub(um).mul32(dv).sub(e.sub(vm).mul32(du));
+    let (p, q) = (dv.shl28(), du.shl28());
+    let k1 = k.sub(V::splat(setup.closed_ul));
+    let k2 = k.add(V::splat(setup.closed_lr));
+    let zero = V::splat(0);
+    let pq = p.add(q);
+    // The four quarters' conditions as `state_fast` forms them; quarter
+    // `k`'s children where its condition holds.
+    let uv = quarter(setup, k1.sub(p), zero.sub(q).sub(k2), 0)
+        .or(quarter(setup, k1, zero.sub(pq).sub(k2), 1))
+        .or(quarter(setup, k1.sub(pq), zero.sub(k2), 2))
+        .or(quarter(setup, k1.sub(q), zero.sub(p).sub(k2), 3));
+    // A constant coordinate's interval is the whole line: the candidates.
+    cand.and(uv.or(du.zero_fill()).or(dv.zero_fill()))
+}
+
+/// The children of `uv` quarter `k` in the lanes where `x` and `y` are both
+/// negative (`state_fast`'s sign test).
+#[inline(always)]
+fn quarter<V: Wide>(setup: &Setup, x: V, y: V, k: usize) -> V {
+    x.and(y).neg_fill().and(V::splat(setup.uv_children[1 << k] as i64))
+}
+
+/// Every lane's ray in the child with local halves `h` (`seg::child_seg`).
+#[inline(always)]
+fn child<V: Wide>(s: &Segs<V>, h: u8) -> Segs<V> {
+    let hu = V::splat((h & 1) as i64 * E);
+    let hv = V::splat(((h >> 1) & 1) as i64 * E);
+    let (mu, mv) = (s.au.add(s.bu), s.av.add(s.bv));
+    if h & 4 != 0 {
+        Segs {
+            au: mu.sub(hu),
+            av: mv.sub(hv),
+            bu: s.bu.shl1().sub(hu),
+            bv: s.bv.shl1().sub(hv),
+        }
+    } else {
+        Segs {
+            au: s.au.shl1().sub(hu),
+            av: s.av.shl1().sub(hv),
+            bu: mu.sub(hu),
+            bv: mv.sub(hv),
+        }
+    }
+}
 
 /// What the lanes do at a leaf: take it ([`Plain`]) or ask their own
 /// filters ([`Filters`]); a lane whose filter rejects the leaf goes on
 /// behind it, as the filtered single walk does.
-trait Lanes {
+pub(super) trait Lanes {
     /// Whether [`Lanes::accept`] is asked at all.
     const TESTS_LEAVES: bool;
     /// Whether ray `i` (its index in the call's `rays`) takes `leaf` (in
@@ -109,7 +321,7 @@ trait Lanes {
 }
 
 /// Every leaf met is the hit.
-struct Plain;
+pub(super) struct Plain;
 
 impl Lanes for Plain {
     const TESTS_LEAVES: bool = false;
@@ -123,7 +335,7 @@ impl Lanes for Plain {
 }
 
 /// One [`LeafFilter`] per ray.
-struct Filters<'f, F>(&'f mut [F]);
+pub(super) struct Filters<'f, F>(&'f mut [F]);
 
 impl<F: LeafFilter> Lanes for Filters<'_, F> {
     const TESTS_LEAVES: bool = true;
@@ -136,29 +348,25 @@ impl<F: LeafFilter> Lanes for Filters<'_, F> {
     }
 }
 
-/// The packet's walk state: per lane its node count and, on a hit, the
-/// leaf and the child taken at each depth.
-struct Packet<'a> {
-    nodes: &'a [Node],
-    /// Index in the call's `rays` of lane 0.
-    base: usize,
-    setup: &'static Setup,
-    visited: [u64; PACKET_LANES],
-    kids: [[u8; BRANCH]; PACKET_LANES],
-    len: [u8; PACKET_LANES],
-    leaf: [u32; PACKET_LANES],
-    kind: [NodeKind; PACKET_LANES],
-}
-
 /// First hits of `rays`, each equal to [`super::trace`]'s for that ray (hit,
 /// cell, `t`), with each ray's counters added to `stats` as `trace` adds
 /// them. Rays are taken eight at a time; those that share a set-up (main
-/// axis and mirroring) and start outside the cube walk together.
+/// axis and mirroring) and start outside the cube walk together. The
+/// kernel runs on the process's [`Simd`] path ([`Simd::active`]).
 ///
 /// # Panics
 /// If `hits` or `stats` differ from `rays` in length.
 pub fn trace_packet(tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
-    packets(tree, rays, &mut Plain, hits, stats);
+    trace_packet_on(Simd::active(), tree, rays, hits, stats);
+}
+
+/// As [`trace_packet`], on the path `simd`.
+///
+/// # Panics
+/// If this CPU lacks `simd` ([`Simd::available`]), or `hits` or `stats`
+/// differ from `rays` in length.
+pub fn trace_packet_on(simd: Simd, tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
+    simd::packets(simd, tree, rays, &mut Plain, hits, stats);
 }
 
 /// As [`trace_packet`], each ray's hit being the first leaf its own filter
@@ -173,13 +381,59 @@ pub fn trace_packet_with<F: LeafFilter>(
     hits: &mut [Option<Hit>],
     stats: &mut [Stats],
 ) {
-    assert_eq!(filters.len(), rays.len(), "one filter per ray");
-    packets(tree, rays, &mut Filters(filters), hits, stats);
+    trace_packet_with_on(Simd::active(), tree, rays, filters, hits, stats);
 }
 
-/// The rays in chunks of eight, with `lanes`' leaf rule (its hooks take the
-/// ray's index in `rays`).
-fn packets<L: Lanes>(tree: &Tree, rays: &[IndexRay], lanes: &mut L, hits: &mut [Option<Hit>], stats: &mut [Stats]) {
+/// As [`trace_packet_with`], on the path `simd`.
+///
+/// # Panics
+/// If this CPU lacks `simd`, or `filters`, `hits` or `stats` differ from
+/// `rays` in length.
+pub fn trace_packet_with_on<F: LeafFilter>(
+    simd: Simd,
+    tree: &Tree,
+    rays: &[IndexRay],
+    filters: &mut [F],
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
+    assert_eq!(filters.len(), rays.len(), "one filter per ray");
+    simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats);
+}
+
+/// One level of a packet's walk: the node, the lanes' rays in its box, the
+/// lanes' crossed non-empty children, and the children not yet visited (in
+/// local-halves bits).
+#[derive(Clone, Copy)]
+struct Level<V> {
+    segs: Segs<V>,
+    n: Node,
+    live: u64,
+    order: u8,
+    cell: CellBox,
+}
+
+/// The packet's results: per lane its node count and, on a hit, the leaf
+/// and the child taken at each depth.
+struct Out {
+    kids: [[u8; BRANCH]; PACKET_LANES],
+    len: [u8; PACKET_LANES],
+    leaf: [u32; PACKET_LANES],
+    kind: [NodeKind; PACKET_LANES],
+}
+
+/// The rays in chunks of eight with `lanes`' leaf rule (its hooks take the
+/// ray's index in `rays`), on the [`Wide`] form `V`. Inlined into each
+/// backend's entry so that its vector operations compile with the
+/// backend's instructions.
+#[inline(always)]
+pub(super) fn packets<V: Wide, L: Lanes>(
+    tree: &Tree,
+    rays: &[IndexRay],
+    lanes: &mut L,
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
     assert!(
         hits.len() == rays.len() && stats.len() == rays.len(),
         "one hit and one counter per ray"
@@ -190,28 +444,45 @@ fn packets<L: Lanes>(tree: &Tree, rays: &[IndexRay], lanes: &mut L, hits: &mut [
         }
         return;
     };
+    let zero = Segs {
+        au: V::splat(0),
+        av: V::splat(0),
+        bu: V::splat(0),
+        bv: V::splat(0),
+    };
+    let root_node = tree.nodes()[root as usize];
+    let mut stack = [Level {
+        segs: zero,
+        n: root_node,
+        live: 0,
+        order: 0,
+        cell: CellBox::ROOT,
+    }; BRANCH];
     for (c, ((rays, hits), stats)) in rays
         .chunks(PACKET_LANES)
         .zip(hits.chunks_mut(PACKET_LANES))
         .zip(stats.chunks_mut(PACKET_LANES))
         .enumerate()
     {
-        chunk(tree, root, c * PACKET_LANES, rays, lanes, hits, stats);
+        chunk::<V, L>(tree, root_node, c * PACKET_LANES, rays, lanes, hits, stats, &mut stack);
     }
 }
 
 /// One chunk of at most eight rays (the call's rays from `base` on): packets
 /// by set-up, the rest alone.
-fn chunk<L: Lanes>(
+#[allow(clippy::too_many_arguments)] // Private; the arguments are the chunk's whole state.
+#[inline(always)]
+fn chunk<V: Wide, L: Lanes>(
     tree: &Tree,
-    root: u32,
+    root: Node,
     base: usize,
     rays: &[IndexRay],
     lanes: &mut L,
     hits: &mut [Option<Hit>],
     stats: &mut [Stats],
+    stack: &mut [Level<V>; BRANCH],
 ) {
-    let mut segs = [ZERO; PACKET_LANES];
+    let mut pts = [[0i64; PACKET_LANES]; 4];
     let mut setups: [Option<&'static Setup>; PACKET_LANES] = [None; PACKET_LANES];
     for (l, ray) in rays.iter().enumerate() {
         hits[l] = None;
@@ -224,151 +495,172 @@ fn chunk<L: Lanes>(
             hits[l] = lanes.alone(base + l, tree, ray, &mut stats[l]);
             continue;
         }
-        segs[l] = seg.seg;
+        pts[0][l] = seg.seg.a[0];
+        pts[1][l] = seg.seg.a[1];
+        pts[2][l] = seg.seg.b[0];
+        pts[3][l] = seg.seg.b[1];
         setups[l] = Some(setup);
     }
     let mut todo: u8 = setups
         .iter()
         .enumerate()
         .fold(0, |m, (l, s)| m | ((s.is_some() as u8) << l));
-    let nodes = tree.nodes();
-    let n = nodes[root as usize];
     while todo != 0 {
         let first = todo.trailing_zeros() as usize;
         let setup = setups[first].expect("a lane to do has a set-up");
-        let mut p = Packet {
-            nodes,
-            base,
-            setup,
-            visited: [0; PACKET_LANES],
+        let mut group = 0u8;
+        for (l, s) in setups.iter().enumerate().skip(first) {
+            if todo & (1 << l) != 0 && s.is_some_and(|s| std::ptr::eq(s, setup)) {
+                group |= 1 << l;
+            }
+        }
+        todo &= !group;
+        let mut out = Out {
             kids: [[0; BRANCH]; PACKET_LANES],
             len: [0; PACKET_LANES],
             leaf: [0; PACKET_LANES],
             kind: [NodeKind::BoundaryVoxel; PACKET_LANES],
         };
-        let mut group = 0u8;
-        let mut live = 0u64;
-        for l in first..rays.len() {
-            if todo & (1 << l) != 0 && setups[l].is_some_and(|s| std::ptr::eq(s, setup)) {
-                group |= 1 << l;
-                // The root's state, then its visit (as `trace`: a ray that
-                // crosses no child of the root visits nothing).
-                let st = setup.state_fast(&segs[l]);
-                if st != 0 {
-                    p.visited[l] = 1;
-                    live |= ((st & n.child_mask()) as u64) << (8 * l);
-                }
-            }
-        }
-        todo &= !group;
-        let hit = if live != 0 {
-            walk(&mut p, lanes, n, CellBox::ROOT, &segs, live, 0)
-        } else {
-            0
+        let segs = Segs {
+            au: V::from_lanes(&pts[0]),
+            av: V::from_lanes(&pts[1]),
+            bu: V::from_lanes(&pts[2]),
+            bv: V::from_lanes(&pts[3]),
         };
+        let (hit, visited) = walk::<V, L>(tree.nodes(), setup, base, lanes, root, segs, group, &mut out, stack);
+        let visited = visited.lanes();
         let mut m = group;
         while m != 0 {
             let l = m.trailing_zeros() as usize;
             m &= m - 1;
-            stats[l].nodes_visited += p.visited[l];
+            stats[l].nodes_visited += visited[l] as u64;
             if hit & (1 << l) != 0 {
                 stats[l].leaves_tested += 1;
                 let mut cell = CellBox::ROOT;
-                for &c in &p.kids[l][..p.len[l] as usize] {
+                for &c in &out.kids[l][..out.len[l] as usize] {
                     cell = cell.child(c);
                 }
-                hits[l] = Some(make_hit(&rays[l], p.leaf[l], p.kind[l], cell));
+                hits[l] = Some(make_hit(&rays[l], out.leaf[l], out.kind[l], cell));
             }
         }
     }
 }
 
-/// Walk below `n` (at `depth`) for the lanes with a byte in `live` (each
-/// lane's crossed non-empty children; the lanes' rays in `n`'s box in
-/// `segs`). Returns the lanes that hit below `n`.
-#[allow(clippy::too_many_arguments)] // Private; the arguments are one level's whole state.
-fn walk<L: Lanes>(
-    p: &mut Packet<'_>,
+/// The walk of the lanes `group` (rays `segs` in the root's frame) from the
+/// root `root`: depth-first, front to back, one explicit stack for the
+/// packet. Returns the lanes that hit and every lane's node count.
+#[allow(clippy::too_many_arguments)] // Private; the arguments are the packet's whole state.
+#[inline(always)]
+fn walk<V: Wide, L: Lanes>(
+    nodes: &[Node],
+    setup: &Setup,
+    base: usize,
     lanes: &mut L,
-    n: Node,
-    cell: CellBox,
-    segs: &[Seg; PACKET_LANES],
-    mut live: u64,
-    depth: usize,
-) -> u8 {
+    root: Node,
+    segs: Segs<V>,
+    group: u8,
+    out: &mut Out,
+    stack: &mut [Level<V>; BRANCH],
+) -> (u8, V) {
+    // The root's state, then its visit (as `trace`: a ray that crosses no
+    // child of the root visits nothing).
+    let st = state(setup, &segs).low_bytes() & SPREAD[group as usize];
+    let crossing = lanes_of_any(st);
+    let mut visited = V::splat(0).count(crossing);
+    let live = st & (LOW_BITS * root.child_mask() as u64);
+    stack[0] = Level {
+        segs,
+        n: root,
+        live,
+        order: setup.to_local[union(live) as usize],
+        cell: CellBox::ROOT,
+    };
+    // The child taken at each depth of the current branch.
+    let mut path = [0u8; BRANCH];
+    let mut active = group;
     let mut hit = 0u8;
-    let mut order = p.setup.to_local[union(live) as usize];
-    while order != 0 {
-        let h = order.trailing_zeros() as u8;
-        order &= order - 1;
-        let c = p.setup.child_of[h as usize];
+    let mut sp = 0usize;
+    loop {
+        let lv = &mut stack[sp];
+        let live = lv.live & SPREAD[active as usize];
+        if lv.order == 0 || live == 0 {
+            if sp == 0 {
+                break;
+            }
+            sp -= 1;
+            continue;
+        }
+        let h = lv.order.trailing_zeros() as u8;
+        lv.order &= lv.order - 1;
+        let c = setup.child_of[h as usize];
         let crossing = lanes_of(live, c);
         if crossing == 0 {
             continue;
         }
         let bit = 1u8 << c;
-        // The cell is carried only for filters (and the same for every lane).
-        let cc = if L::TESTS_LEAVES { cell.child(c) } else { cell };
-        let done = if n.leaf_mask() & bit != 0 {
-            let mut taken = crossing;
+        let n = lv.n;
+        if n.leaf_mask() & bit != 0 {
             if let Child::Leaf { leaf, kind } = n.child(c) {
+                let mut taken = crossing;
                 if L::TESTS_LEAVES {
+                    let cc = lv.cell.child(c);
                     let mut m = crossing;
                     while m != 0 {
                         let l = m.trailing_zeros() as usize;
                         m &= m - 1;
-                        if !lanes.accept(p.base + l, leaf, kind, cc) {
+                        if !lanes.accept(base + l, leaf, kind, cc) {
                             taken &= !(1 << l);
                         }
                     }
                 }
+                path[sp] = c;
                 let mut m = taken;
                 while m != 0 {
                     let l = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    p.leaf[l] = leaf;
-                    p.kind[l] = kind;
-                    p.kids[l][depth] = c;
-                    p.len[l] = depth as u8 + 1;
+                    out.leaf[l] = leaf;
+                    out.kind[l] = kind;
+                    out.kids[l] = path;
+                    out.len[l] = sp as u8 + 1;
+                }
+                hit |= taken;
+                active &= !taken;
+                if active == 0 {
+                    break;
                 }
             }
-            taken
-        } else {
-            let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
-            let nj = p.nodes[j as usize];
-            let mask = nj.child_mask();
-            let mut cs = [ZERO; PACKET_LANES];
-            let mut below = 0u64;
-            let mut m = crossing;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let s = child_seg(&segs[l], h);
-                p.visited[l] += 1;
-                below |= ((p.setup.state_fast(&s) & mask) as u64) << (8 * l);
-                cs[l] = s;
-            }
-            if below == 0 {
-                continue;
-            }
-            let found = walk(p, lanes, nj, cc, &cs, below, depth + 1);
-            let mut m = found;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
-                p.kids[l][depth] = c;
-            }
-            found
-        };
-        if done != 0 {
-            hit |= done;
-            live &= !SPREAD[done as usize];
-            if live == 0 {
-                break;
-            }
+            continue;
         }
+        let j = n.first_node() + POPCOUNT[(n.node_mask() & (bit - 1)) as usize] as u32;
+        let nj = nodes[j as usize];
+        let cs = child(&lv.segs, h);
+        visited = visited.count(crossing);
+        let below = state(setup, &cs).low_bytes() & SPREAD[crossing as usize] & (LOW_BITS * nj.child_mask() as u64);
+        if below == 0 {
+            continue;
+        }
+        let cell = if L::TESTS_LEAVES { lv.cell.child(c) } else { lv.cell };
+        path[sp] = c;
+        sp += 1;
+        stack[sp] = Level {
+            segs: cs,
+            n: nj,
+            live: below,
+            order: setup.to_local[union(below) as usize],
+            cell,
+        };
     }
-    hit
+    (hit, visited)
+}
+
+/// The lanes whose byte in `x` is not zero.
+#[inline(always)]
+fn lanes_of_any(x: u64) -> u8 {
+    let mut m = 0u8;
+    for l in 0..PACKET_LANES {
+        m |= (((x >> (8 * l)) & 0xff != 0) as u8) << l;
+    }
+    m
 }
 
 #[cfg(test)]
@@ -382,9 +674,11 @@ mod tests {
         assert_eq!(lanes_of(live, 1), 0b0001_0100);
         assert_eq!(lanes_of(live, 7), 0b1001_0000);
         assert_eq!(union(live), 0xff);
+        assert_eq!(lanes_of_any(live), 0b1011_0101);
         for m in 0..=255u8 {
             let spread = SPREAD[m as usize];
             assert_eq!(lanes_of(spread, 3), m);
+            assert_eq!(lanes_of_any(spread), m);
         }
     }
 }

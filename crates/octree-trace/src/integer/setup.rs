@@ -28,9 +28,20 @@ pub(super) struct Setup {
     /// children, i.e. `octree_tables::projection_candidates` for this
     /// setup's `(mu, mw)` at the triple's categories, each quarter turned
     /// into its two children (derived from the table at compile time).
-    pub(super) tab_u: [u8; TRI],
+    /// Padded to [`TAB_LEN`] with zeros, so that the packet kernel's gathers
+    /// (a masked index, eight bytes read) stay inside it for any lane.
+    pub(super) tab_u: [u8; TAB_LEN],
     /// The same for the `vw` projection (`mv`, `mw`).
-    pub(super) tab_v: [u8; TRI],
+    pub(super) tab_v: [u8; TAB_LEN],
+    /// [`Setup::tab_u`] split by `w` half, for the packet kernel's byte
+    /// permutes: `[0][7 cat(U0) + cat(UM)]` the candidates in the lower
+    /// half, `[1][7 cat(UM) + cat(U1)]` in the upper (categories as
+    /// [`octree_tables::category`]). A segment's lower half runs from `U0` to
+    /// `UM` and its upper from `UM` to `U1`, so for every triple a segment
+    /// has, `tab_u` is the OR of the two (tested on every rank triple).
+    pub(super) split_u: [[u8; 64]; 2],
+    /// The same for [`Setup::tab_v`].
+    pub(super) split_v: [[u8; 64]; 2],
     /// State byte -> its children in ray order, one byte each from the low
     /// end: `0x80 | halves[c] << 3 | c` (0 ends the list). The child order
     /// table's row for this setup's octant with the halves attached,
@@ -95,6 +106,14 @@ pub(super) const RANK_MIN: i64 = -12;
 /// times the rank steps `UM - U0` and `U1 - UM` (0..=6 each, as
 /// `U1 - U0 <= 6E`).
 pub(super) const TRI: usize = 29 * 49;
+/// [`tri`] indices kept by the packet kernel's mask (a power of two above
+/// [`TRI`]): an index of a lane that crosses the box is below `TRI` and
+/// unchanged by the mask; any other lane's stays inside the table.
+pub(super) const TRI_MASK: i64 = 2047;
+/// Length of the padded projection tables: every masked index plus the
+/// seven bytes an eight-byte gather reads past it.
+pub(super) const TAB_LEN: usize = TRI_MASK as usize + 8;
+const _: () = assert!(TRI <= TRI_MASK as usize + 1);
 
 /// Index of the triple `(x0, xm, x1)` (`x0 <= xm <= x1` in `[-6E, 8E]`,
 /// `x1 - x0 <= 6E`) in [`Setup::tab_u`]: `49 (r0 - RANK_MIN) + 7 (rm - r0) +
@@ -188,14 +207,37 @@ impl Setup {
             c += 1;
         }
         let (mu, mv, mw) = (mirror[0] as usize, mirror[1] as usize, mirror[2] as usize);
-        let mut tab_u = [0u8; TRI];
-        let mut tab_v = [0u8; TRI];
+        let mut tab_u = [0u8; TAB_LEN];
+        let mut tab_v = [0u8; TAB_LEN];
         let mut i = 0;
         while i < TRI {
             let (c0, cm, c1) = tri_categories(i);
             tab_u[i] = cand_uw[PROJECTION_CANDIDATES[mu][mw][c0][cm][c1] as usize];
             tab_v[i] = cand_vw[PROJECTION_CANDIDATES[mv][mw][c0][cm][c1] as usize];
             i += 1;
+        }
+        // The split tables: per half, the OR over the other end's
+        // categories of that half's quarters (triples no segment has are 0
+        // in the table, so the OR is the half's answer).
+        let mut split_u = [[0u8; 64]; 2];
+        let mut split_v = [[0u8; 64]; 2];
+        let mut c0 = 0;
+        while c0 < 7 {
+            let mut cm = 0;
+            while cm < 7 {
+                let mut c1 = 0;
+                while c1 < 7 {
+                    let pu = PROJECTION_CANDIDATES[mu][mw][c0][cm][c1];
+                    let pv = PROJECTION_CANDIDATES[mv][mw][c0][cm][c1];
+                    split_u[0][7 * c0 + cm] |= cand_uw[(pu & 0b0011) as usize];
+                    split_u[1][7 * cm + c1] |= cand_uw[(pu & 0b1100) as usize];
+                    split_v[0][7 * c0 + cm] |= cand_vw[(pv & 0b0011) as usize];
+                    split_v[1][7 * cm + c1] |= cand_vw[(pv & 0b1100) as usize];
+                    c1 += 1;
+                }
+                cm += 1;
+            }
+            c0 += 1;
         }
         let mut order = [0u32; 256];
         let mut st = 0;
@@ -259,6 +301,8 @@ impl Setup {
             halves,
             tab_u,
             tab_v,
+            split_u,
+            split_v,
             order,
             uv_children,
             child_of,

@@ -76,6 +76,48 @@ fn rank_gives_the_category() {
     }
 }
 
+/// The packet kernel's split projection tables give `tab_u`'s and
+/// `tab_v`'s candidates on every segment `state_fast` meets, in every
+/// set-up: `A`, `B` on a lattice of `E / 8` (every plane, gap and midpoint
+/// case) in `[-3E, 4E]` with `0 <= B - A <= 3E`, and random ones.
+#[test]
+fn split_tables_equal_the_projection_tables() {
+    let cat = |x: i64| octree_tables::category(x, E) as usize;
+    let mut pairs = Vec::new();
+    for i in -24..=32i64 {
+        for d in 0..=24i64 {
+            let (a, b) = (i * E / 8, (i + d) * E / 8);
+            if b <= 4 * E {
+                pairs.push((a, b));
+            }
+        }
+    }
+    let mut seed = 11u64;
+    for _ in 0..50_000 {
+        let a = (rng(&mut seed) % (7 * E as u64)) as i64 - 3 * E;
+        let b = (a + (rng(&mut seed) % (3 * E as u64 + 1)) as i64).min(4 * E);
+        pairs.push((a, b));
+    }
+    for id in 0..24 {
+        let s = Setup::by_id(id);
+        for &(a, b) in &pairs {
+            let (x0, xm, x1) = (2 * a, a + b, 2 * b);
+            let (c0, cm, c1) = (cat(x0), cat(xm), cat(x1));
+            let i = tri(x0, xm, x1);
+            assert_eq!(
+                s.split_u[0][7 * c0 + cm] | s.split_u[1][7 * cm + c1],
+                s.tab_u[i],
+                "set-up {id}, u: {x0} {xm} {x1}"
+            );
+            assert_eq!(
+                s.split_v[0][7 * c0 + cm] | s.split_v[1][7 * cm + c1],
+                s.tab_v[i],
+                "set-up {id}, v: {x0} {xm} {x1}"
+            );
+        }
+    }
+}
+
 /// The projection fast path equals the direct per-child test on random
 /// and lattice-aligned segments, for every main axis and mirroring.
 #[test]

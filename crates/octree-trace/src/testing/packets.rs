@@ -1,12 +1,13 @@
 //! Packets around a ray under test: [`packet_trace`] traces a ray as one
-//! lane of a packet of eight ([`crate::trace_packet`]) and checks every lane
-//! against the single walk, so that every suite written against a
-//! [`TraceFn`] tests the packet walk too, lanes interacting.
+//! lane of a packet of eight ([`crate::trace_packet_on`]) on every SIMD
+//! path this CPU has and checks every lane against the single walk, so that
+//! every suite written against a [`TraceFn`] tests each path of the packet
+//! kernel too, lanes interacting.
 
 use octree_core::Tree;
 
 use super::SplitMix64;
-use crate::{Hit, IndexRay, ONE, PACKET_LANES, Stats, trace, trace_packet};
+use crate::{Hit, IndexRay, ONE, PACKET_LANES, Simd, Stats, trace, trace_packet_on};
 
 /// Eight rays around `ray`, `ray` itself in lane `seed % 8`: the others are
 /// its line with both points shifted by a few ticks up to a few units
@@ -31,31 +32,44 @@ pub fn packet_around(ray: &IndexRay, seed: u64) -> ([IndexRay; PACKET_LANES], us
     (lanes, me)
 }
 
-/// [`crate::trace`] of `ray` through the packet walk: `ray` traced in a
-/// packet with seven neighbours ([`packet_around`]); returns its lane's hit
-/// and adds its lane's counters.
+/// The SIMD paths this CPU runs, the portable one first.
+pub fn simd_paths() -> Vec<Simd> {
+    Simd::ALL.into_iter().filter(|p| p.available()).collect()
+}
+
+/// [`crate::trace`] of `ray` through the packet kernel: `ray` traced in a
+/// packet with seven neighbours ([`packet_around`]) on every path of
+/// [`simd_paths`]; returns its lane's hit and adds its lane's counters.
 ///
 /// # Panics
-/// When any lane's hit or counters differ from the single walk's (a
-/// mismatch of the packet walk, which the caller's test reports).
+/// When any lane's hit or counters differ from the single walk's on any
+/// path (a mismatch of the packet kernel, which the caller's test reports).
 pub fn packet_trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     let (lower, upper) = ray.planes();
     let seed = (lower[0] ^ upper[1].rotate_left(17) ^ lower[1].rotate_left(31) ^ upper[0].rotate_left(47)) as u64;
     let (lanes, me) = packet_around(ray, seed);
-    let mut hits = [None; PACKET_LANES];
-    let mut got = [Stats::default(); PACKET_LANES];
-    trace_packet(tree, &lanes, &mut hits, &mut got);
+    let mut single = [None; PACKET_LANES];
+    let mut want = [Stats::default(); PACKET_LANES];
     for l in 0..PACKET_LANES {
-        let mut s = Stats::default();
-        let single = trace(tree, &lanes[l], &mut s);
-        assert!(
-            hits[l] == single && got[l] == s,
-            "packet lane {l} of {lanes:?}: {:?} {:?}, the single walk {single:?} {s:?}",
-            hits[l],
-            got[l]
-        );
+        single[l] = trace(tree, &lanes[l], &mut want[l]);
     }
-    stats.nodes_visited += got[me].nodes_visited;
-    stats.leaves_tested += got[me].leaves_tested;
-    hits[me]
+    for path in simd_paths() {
+        let mut hits = [None; PACKET_LANES];
+        let mut got = [Stats::default(); PACKET_LANES];
+        trace_packet_on(path, tree, &lanes, &mut hits, &mut got);
+        for l in 0..PACKET_LANES {
+            assert!(
+                hits[l] == single[l] && got[l] == want[l],
+                "{} packet lane {l} of {lanes:?}: {:?} {:?}, the single walk {:?} {:?}",
+                path.name(),
+                hits[l],
+                got[l],
+                single[l],
+                want[l]
+            );
+        }
+    }
+    stats.nodes_visited += want[me].nodes_visited;
+    stats.leaves_tested += want[me].leaves_tested;
+    single[me]
 }
