@@ -127,6 +127,10 @@ pub(super) trait Wide: Copy {
     fn low_bytes(self) -> u64;
     /// `self + 1` in the lanes of `lanes`, unchanged in the others.
     fn count(self, lanes: u8) -> Self;
+    /// A hint that `nodes[k..k + 8]` (the records of a node's children) will
+    /// be read soon; nothing where the backend has no prefetch.
+    #[inline(always)]
+    fn prefetch(_nodes: &[Node], _k: usize) {}
 }
 
 /// The portable [`Wide`]: one lane after another, no special instructions.
@@ -401,14 +405,16 @@ pub fn trace_packet_with_on<F: LeafFilter>(
     simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats);
 }
 
-/// One level of a packet's walk: the node, the lanes' rays in its box, the
-/// lanes' crossed non-empty children, and the children not yet visited (in
-/// local-halves bits).
+/// One level of a packet's walk: the node (its index), the lanes' rays in
+/// its box, the lanes' crossed non-empty children, and the children not yet
+/// visited (in local-halves bits). The node's record itself travels in a
+/// local while its level is the top one (copied through the stack it cost a
+/// store-forwarding stall a step).
 #[derive(Clone, Copy)]
 struct Level<V> {
     segs: Segs<V>,
-    n: Node,
     live: u64,
+    node: u32,
     order: u8,
     cell: CellBox,
 }
@@ -450,11 +456,10 @@ pub(super) fn packets<V: Wide, L: Lanes>(
         bu: V::splat(0),
         bv: V::splat(0),
     };
-    let root_node = tree.nodes()[root as usize];
     let mut stack = [Level {
         segs: zero,
-        n: root_node,
         live: 0,
+        node: root,
         order: 0,
         cell: CellBox::ROOT,
     }; BRANCH];
@@ -464,7 +469,7 @@ pub(super) fn packets<V: Wide, L: Lanes>(
         .zip(stats.chunks_mut(PACKET_LANES))
         .enumerate()
     {
-        chunk::<V, L>(tree, root_node, c * PACKET_LANES, rays, lanes, hits, stats, &mut stack);
+        chunk::<V, L>(tree, root, c * PACKET_LANES, rays, lanes, hits, stats, &mut stack);
     }
 }
 
@@ -474,7 +479,7 @@ pub(super) fn packets<V: Wide, L: Lanes>(
 #[inline(always)]
 fn chunk<V: Wide, L: Lanes>(
     tree: &Tree,
-    root: Node,
+    root: u32,
     base: usize,
     rays: &[IndexRay],
     lanes: &mut L,
@@ -556,7 +561,7 @@ fn walk<V: Wide, L: Lanes>(
     setup: &Setup,
     base: usize,
     lanes: &mut L,
-    root: Node,
+    root: u32,
     segs: Segs<V>,
     group: u8,
     out: &mut Out,
@@ -564,14 +569,15 @@ fn walk<V: Wide, L: Lanes>(
 ) -> (u8, V) {
     // The root's state, then its visit (as `trace`: a ray that crosses no
     // child of the root visits nothing).
+    let mut n = nodes[root as usize];
     let st = state(setup, &segs).low_bytes() & SPREAD[group as usize];
     let crossing = lanes_of_any(st);
     let mut visited = V::splat(0).count(crossing);
-    let live = st & (LOW_BITS * root.child_mask() as u64);
+    let live = st & (LOW_BITS * n.child_mask() as u64);
     stack[0] = Level {
         segs,
-        n: root,
         live,
+        node: root,
         order: setup.to_local[union(live) as usize],
         cell: CellBox::ROOT,
     };
@@ -588,6 +594,7 @@ fn walk<V: Wide, L: Lanes>(
                 break;
             }
             sp -= 1;
+            n = nodes[stack[sp].node as usize];
             continue;
         }
         let h = lv.order.trailing_zeros() as u8;
@@ -598,7 +605,6 @@ fn walk<V: Wide, L: Lanes>(
             continue;
         }
         let bit = 1u8 << c;
-        let n = lv.n;
         if n.leaf_mask() & bit != 0 {
             if let Child::Leaf { leaf, kind } = n.child(c) {
                 let mut taken = crossing;
@@ -644,11 +650,17 @@ fn walk<V: Wide, L: Lanes>(
         sp += 1;
         stack[sp] = Level {
             segs: cs,
-            n: nj,
             live: below,
+            node: j,
             order: setup.to_local[union(below) as usize],
             cell,
         };
+        // The node's children are met next: their records, contiguous from
+        // `first_node` (at most 96 bytes), start on their way now.
+        if nj.node_mask() != 0 {
+            V::prefetch(nodes, nj.first_node() as usize);
+        }
+        n = nj;
     }
     (hit, visited)
 }

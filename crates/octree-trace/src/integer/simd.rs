@@ -155,7 +155,7 @@ pub(super) fn packets<L: Lanes>(
 mod x86 {
     use std::arch::x86_64::*;
 
-    use octree_core::Tree;
+    use octree_core::{Node, Tree};
 
     use super::super::packet::rank;
     use super::super::setup::{Setup, TAB_LEN, TRI_MASK};
@@ -191,6 +191,22 @@ mod x86 {
         stats: &mut [Stats],
     ) {
         kernel::<Avx512, L>(tree, rays, lanes, hits, stats);
+    }
+
+    /// Prefetch the two cache lines that hold `nodes[k..k + 8]` (eight
+    /// 12-byte records span at most two lines), clamped to the slice.
+    #[inline(always)]
+    fn prefetch_children(nodes: &[Node], k: usize) {
+        let k = k.min(nodes.len().saturating_sub(1));
+        let p = nodes[k..].as_ptr().cast::<i8>();
+        // SAFETY: a prefetch is a hint and never faults; the addresses are
+        // inside `nodes` or at most 64 bytes past its record `k` (computed
+        // with wrapping arithmetic, never dereferenced). SSE is part of
+        // x86-64's baseline.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+        }
     }
 
     /// Eight lanes as two AVX2 registers (lanes 0-3, 4-7). Exists only inside
@@ -338,6 +354,10 @@ mod x86 {
                 )
             }
         }
+        #[inline(always)]
+        fn prefetch(nodes: &[Node], k: usize) {
+            prefetch_children(nodes, k);
+        }
     }
 
     /// Eight lanes in one AVX-512 register. Exists only inside [`avx512`]
@@ -437,6 +457,10 @@ mod x86 {
         #[inline(always)]
         fn count(self, lanes: u8) -> Self {
             z!(_mm512_mask_add_epi64(self.0, lanes, self.0, _mm512_set1_epi64(1)))
+        }
+        #[inline(always)]
+        fn prefetch(nodes: &[Node], k: usize) {
+            prefetch_children(nodes, k);
         }
         #[inline(always)]
         fn candidates(setup: &Setup, u: [Self; 3], v: [Self; 3]) -> Self {
