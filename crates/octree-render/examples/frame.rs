@@ -63,9 +63,9 @@ fn main() {
     }
     if which == "trace" {
         // The traversal alone, one thread: the frame's rays made first (in
-        // 4x2-pixel packets), then traced through the packet kernel on the
-        // process's path (`OCTANT_SIMD`), or one at a time through the grid
-        // on the scalar path, as full tracing traces them.
+        // packets of 4 x lanes/4 pixels), then traced through the packet
+        // kernel on the process's path (`OCTANT_SIMD`), or one at a time
+        // through the grid on the scalar path, as full tracing traces them.
         let ctx = octree_render::FrameContext::new(&tree, &cam, &sh);
         let tile = octree_render::Tile {
             x0: 0,
@@ -74,17 +74,18 @@ fn main() {
             height: h,
         };
         let tr = ctx.tile_rays(tile);
+        let simd = octree_trace::Simd::active();
+        let ph = simd.lanes() as u32 / 4;
         let mut rays = Vec::new();
-        for by in (0..h).step_by(2) {
+        for by in (0..h).step_by(ph as usize) {
             for bx in (0..w).step_by(4) {
-                for py in by..(by + 2).min(h) {
+                for py in by..(by + ph).min(h) {
                     for px in bx..(bx + 4).min(w) {
                         rays.extend(tr.pixel_ray(px, py).index);
                     }
                 }
             }
         }
-        let simd = octree_trace::Simd::active();
         let grid = octree_trace::TopGrid::new(&tree, 4);
         let mut hits = vec![None; rays.len()];
         let mut stats = vec![octree_trace::Stats::default(); rays.len()];
@@ -96,7 +97,8 @@ fn main() {
                     *h = octree_trace::trace_grid(&grid, r, s);
                 }
             } else {
-                for ((r, h), s) in rays.chunks(8).zip(hits.chunks_mut(8)).zip(stats.chunks_mut(8)) {
+                let n = simd.lanes();
+                for ((r, h), s) in rays.chunks(n).zip(hits.chunks_mut(n)).zip(stats.chunks_mut(n)) {
                     octree_trace::trace_packet_on(simd, &tree, r, h, s);
                 }
             }

@@ -750,20 +750,23 @@ impl Schedule for FullSchedule {
             }
             return;
         }
-        // Packets of PACKET_W x PACKET_H pixels (fewer at the tile's edges).
+        // Packets of 4 x (lanes / 4) pixels (fewer at the tile's edges).
+        let (pw, ph) = (PACKET_W, (ctx.simd().lanes() / PACKET_W as usize) as u32);
         let (x1, y1) = (tile.x0 + tile.width, tile.y0 + tile.height);
-        for by in (tile.y0..y1).step_by(PACKET_H as usize) {
-            for bx in (tile.x0..x1).step_by(PACKET_W as usize) {
+        for by in (tile.y0..y1).step_by(ph as usize) {
+            for bx in (tile.x0..x1).step_by(pw as usize) {
                 let mut at = [(bx, by); PACKET_LANES];
                 let mut n = 0;
-                for py in by..(by + PACKET_H).min(y1) {
-                    for px in bx..(bx + PACKET_W).min(x1) {
+                for py in by..(by + ph).min(y1) {
+                    for px in bx..(bx + pw).min(x1) {
                         at[n] = (px, py);
                         n += 1;
                     }
                 }
-                let mut res: [PixelResult; PACKET_LANES] =
-                    std::array::from_fn(|k| PixelResult::untraced(rays.pixel_ray(at[k].0, at[k].1)));
+                let mut res = [PixelResult::untraced(rays.pixel_ray(bx, by)); PACKET_LANES];
+                for (r, &(px, py)) in res[1..n].iter_mut().zip(&at[1..]) {
+                    *r = PixelResult::untraced(rays.pixel_ray(px, py));
+                }
                 ctx.trace_packet_into(&mut res[..n]);
                 for (r, &(px, py)) in res[..n].iter().zip(&at) {
                     out.put(ctx, px, py, r, Provenance::Traced);
@@ -773,11 +776,9 @@ impl Schedule for FullSchedule {
     }
 }
 
-/// A packet's pixels in full tracing: `PACKET_W x PACKET_H = PACKET_LANES`.
+/// A packet's width in pixels in full tracing; its height is the path's
+/// lanes over this (4 x 4 for AVX-512's 16, 4 x 2 for 8).
 const PACKET_W: u32 = 4;
-/// See [`PACKET_W`].
-const PACKET_H: u32 = 2;
-const _: () = assert!((PACKET_W * PACKET_H) as usize == PACKET_LANES);
 
 #[cfg(test)]
 mod tests {

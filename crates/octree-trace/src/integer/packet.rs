@@ -42,29 +42,55 @@ use super::{BRANCH, E, LeafFilter, NO_CLIP, make_hit};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
-/// Rays in one packet.
-pub const PACKET_LANES: usize = 8;
+/// The most rays one packet takes: 16 on the AVX-512 path, 8 on the others
+/// ([`Simd::lanes`]).
+pub const PACKET_LANES: usize = 16;
+
+/// A set of lanes, bit `l` for lane `l`.
+pub(super) type Mask = u16;
+/// One byte per lane, lane `l` in byte `l`.
+pub(super) type Bytes = u128;
 
 /// Bit 0 of every byte.
 const LOW_BITS: u64 = 0x0101_0101_0101_0101;
+/// Bit 0 of every byte of a [`Bytes`].
+const LOW_BITS_WIDE: Bytes = (LOW_BITS as Bytes) << 64 | LOW_BITS as Bytes;
 /// Gathers bit `8l` into bit `56 + l` (no two partial products meet).
 const GATHER: u64 = 0x0102_0408_1020_4080;
 
-/// The lanes (a byte mask) whose byte in `live` has bit `c`.
+/// The lanes (among the first `lanes`) whose byte in `live` has bit `c`.
 #[inline(always)]
-fn lanes_of(live: u64, c: u8) -> u8 {
-    (((live >> c) & LOW_BITS).wrapping_mul(GATHER) >> 56) as u8
+fn lanes_of(live: Bytes, c: u8, lanes: usize) -> Mask {
+    let x = (live >> c) & LOW_BITS_WIDE;
+    let lo = ((x as u64).wrapping_mul(GATHER) >> 56) as Mask;
+    if lanes <= 8 {
+        return lo;
+    }
+    lo | ((((x >> 64) as u64).wrapping_mul(GATHER) >> 56) as Mask) << 8
 }
 
 /// The OR of the bytes of `live`.
 #[inline(always)]
-fn union(live: u64) -> u8 {
-    let x = live | live >> 32;
+fn union(live: Bytes) -> u8 {
+    let x = live as u64 | (live >> 64) as u64;
+    let x = x | x >> 32;
     let x = x | x >> 16;
     (x | x >> 8) as u8
 }
 
 /// Lane mask -> `0xff` in the bytes of those lanes.
+#[inline(always)]
+fn spread(m: Mask) -> Bytes {
+    SPREAD[(m & 0xff) as usize] as Bytes | (SPREAD[(m >> 8) as usize] as Bytes) << 64
+}
+
+/// `x` in every byte.
+#[inline(always)]
+fn every_byte(x: u8) -> Bytes {
+    LOW_BITS_WIDE * x as Bytes
+}
+
+/// Eight-lane mask -> `0xff` in the bytes of those lanes.
 static SPREAD: [u64; 256] = {
     let mut t = [0u64; 256];
     let mut m = 0;
@@ -81,16 +107,18 @@ static SPREAD: [u64; 256] = {
     t
 };
 
-/// Eight lanes of `i64` and the operations the kernel needs. Additions,
+/// [`Wide::LANES`] lanes of `i64` (8 or 16) and the operations the kernel needs. Additions,
 /// subtractions and shifts wrap (only lanes whose values are in bounds are
 /// read); each backend gives the same value in every lane for the same
 /// inputs wherever the kernel reads it.
 pub(super) trait Wide: Copy {
+    /// Lanes: 8 or 16.
+    const LANES: usize;
     /// `x` in every lane.
     fn splat(x: i64) -> Self;
-    /// The lanes from an array, lane `l` from `x[l]`.
+    /// The lanes from an array, lane `l` from `x[l]` (the first `LANES`).
     fn from_lanes(x: &[i64; PACKET_LANES]) -> Self;
-    /// The lanes as an array.
+    /// The lanes as an array (the first `LANES`; the others 0).
     fn lanes(self) -> [i64; PACKET_LANES];
     /// `self + o`.
     fn add(self, o: Self) -> Self;
@@ -124,9 +152,9 @@ pub(super) trait Wide: Copy {
             .and(tri(v[0], v[1], v[2]).gather(&setup.tab_v))
     }
     /// Lane `l`'s low byte in byte `l`.
-    fn low_bytes(self) -> u64;
+    fn low_bytes(self) -> Bytes;
     /// `self + 1` in the lanes of `lanes`, unchanged in the others.
-    fn count(self, lanes: u8) -> Self;
+    fn count(self, lanes: Mask) -> Self;
     /// A hint that `nodes[k..k + 8]` (the records of a node's children) will
     /// be read soon; nothing where the backend has no prefetch.
     #[inline(always)]
@@ -137,7 +165,7 @@ pub(super) trait Wide: Copy {
 /// The kernel's logic on every CPU, and what tests compare the SIMD forms
 /// against.
 #[derive(Clone, Copy)]
-pub(super) struct Portable([i64; PACKET_LANES]);
+pub(super) struct Portable([i64; 8]);
 
 impl Portable {
     #[inline(always)]
@@ -156,17 +184,18 @@ impl Portable {
 }
 
 impl Wide for Portable {
+    const LANES: usize = 8;
     #[inline(always)]
     fn splat(x: i64) -> Self {
-        Portable([x; PACKET_LANES])
+        Portable([x; 8])
     }
     #[inline(always)]
     fn from_lanes(x: &[i64; PACKET_LANES]) -> Self {
-        Portable(*x)
+        Portable(std::array::from_fn(|l| x[l]))
     }
     #[inline(always)]
     fn lanes(self) -> [i64; PACKET_LANES] {
-        self.0
+        std::array::from_fn(|l| if l < 8 { self.0[l] } else { 0 })
     }
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -213,14 +242,14 @@ impl Wide for Portable {
         self.map(|x| table[(x & TRI_MASK) as usize] as i64)
     }
     #[inline(always)]
-    fn low_bytes(self) -> u64 {
+    fn low_bytes(self) -> Bytes {
         self.0
             .iter()
             .enumerate()
-            .fold(0, |m, (l, &x)| m | ((x as u8 as u64) << (8 * l)))
+            .fold(0, |m, (l, &x)| m | ((x as u8 as Bytes) << (8 * l)))
     }
     #[inline(always)]
-    fn count(self, lanes: u8) -> Self {
+    fn count(self, lanes: Mask) -> Self {
         let mut r = self.0;
         for (l, x) in r.iter_mut().enumerate() {
             *x += ((lanes >> l) & 1) as i64;
@@ -413,7 +442,7 @@ pub fn trace_packet_with_on<F: LeafFilter>(
 #[derive(Clone, Copy)]
 struct Level<V> {
     segs: Segs<V>,
-    live: u64,
+    live: Bytes,
     node: u32,
     order: u8,
     cell: CellBox,
@@ -464,16 +493,16 @@ pub(super) fn packets<V: Wide, L: Lanes>(
         cell: CellBox::ROOT,
     }; BRANCH];
     for (c, ((rays, hits), stats)) in rays
-        .chunks(PACKET_LANES)
-        .zip(hits.chunks_mut(PACKET_LANES))
-        .zip(stats.chunks_mut(PACKET_LANES))
+        .chunks(V::LANES)
+        .zip(hits.chunks_mut(V::LANES))
+        .zip(stats.chunks_mut(V::LANES))
         .enumerate()
     {
-        chunk::<V, L>(tree, root, c * PACKET_LANES, rays, lanes, hits, stats, &mut stack);
+        chunk::<V, L>(tree, root, c * V::LANES, rays, lanes, hits, stats, &mut stack);
     }
 }
 
-/// One chunk of at most eight rays (the call's rays from `base` on): packets
+/// One chunk of at most `V::LANES` rays (the call's rays from `base` on): packets
 /// by set-up, the rest alone.
 #[allow(clippy::too_many_arguments)] // Private; the arguments are the chunk's whole state.
 #[inline(always)]
@@ -506,14 +535,14 @@ fn chunk<V: Wide, L: Lanes>(
         pts[3][l] = seg.seg.b[1];
         setups[l] = Some(setup);
     }
-    let mut todo: u8 = setups
+    let mut todo: Mask = setups
         .iter()
         .enumerate()
-        .fold(0, |m, (l, s)| m | ((s.is_some() as u8) << l));
+        .fold(0, |m, (l, s)| m | ((s.is_some() as Mask) << l));
     while todo != 0 {
         let first = todo.trailing_zeros() as usize;
         let setup = setups[first].expect("a lane to do has a set-up");
-        let mut group = 0u8;
+        let mut group: Mask = 0;
         for (l, s) in setups.iter().enumerate().skip(first) {
             if todo & (1 << l) != 0 && s.is_some_and(|s| std::ptr::eq(s, setup)) {
                 group |= 1 << l;
@@ -563,17 +592,17 @@ fn walk<V: Wide, L: Lanes>(
     lanes: &mut L,
     root: u32,
     segs: Segs<V>,
-    group: u8,
+    group: Mask,
     out: &mut Out,
     stack: &mut [Level<V>; BRANCH],
-) -> (u8, V) {
+) -> (Mask, V) {
     // The root's state, then its visit (as `trace`: a ray that crosses no
     // child of the root visits nothing).
     let mut n = nodes[root as usize];
-    let st = state(setup, &segs).low_bytes() & SPREAD[group as usize];
+    let st = state(setup, &segs).low_bytes() & spread(group);
     let crossing = lanes_of_any(st);
     let mut visited = V::splat(0).count(crossing);
-    let live = st & (LOW_BITS * n.child_mask() as u64);
+    let live = st & every_byte(n.child_mask());
     stack[0] = Level {
         segs,
         live,
@@ -584,11 +613,11 @@ fn walk<V: Wide, L: Lanes>(
     // The child taken at each depth of the current branch.
     let mut path = [0u8; BRANCH];
     let mut active = group;
-    let mut hit = 0u8;
+    let mut hit: Mask = 0;
     let mut sp = 0usize;
     loop {
         let lv = &mut stack[sp];
-        let live = lv.live & SPREAD[active as usize];
+        let live = lv.live & spread(active);
         if lv.order == 0 || live == 0 {
             if sp == 0 {
                 break;
@@ -600,7 +629,7 @@ fn walk<V: Wide, L: Lanes>(
         let h = lv.order.trailing_zeros() as u8;
         lv.order &= lv.order - 1;
         let c = setup.child_of[h as usize];
-        let crossing = lanes_of(live, c);
+        let crossing = lanes_of(live, c, V::LANES);
         if crossing == 0 {
             continue;
         }
@@ -641,7 +670,7 @@ fn walk<V: Wide, L: Lanes>(
         let nj = nodes[j as usize];
         let cs = child(&lv.segs, h);
         visited = visited.count(crossing);
-        let below = state(setup, &cs).low_bytes() & SPREAD[crossing as usize] & (LOW_BITS * nj.child_mask() as u64);
+        let below = state(setup, &cs).low_bytes() & spread(crossing) & every_byte(nj.child_mask());
         if below == 0 {
             continue;
         }
@@ -667,10 +696,10 @@ fn walk<V: Wide, L: Lanes>(
 
 /// The lanes whose byte in `x` is not zero.
 #[inline(always)]
-fn lanes_of_any(x: u64) -> u8 {
-    let mut m = 0u8;
+fn lanes_of_any(x: Bytes) -> Mask {
+    let mut m: Mask = 0;
     for l in 0..PACKET_LANES {
-        m |= (((x >> (8 * l)) & 0xff != 0) as u8) << l;
+        m |= (((x >> (8 * l)) & 0xff != 0) as Mask) << l;
     }
     m
 }
@@ -681,16 +710,21 @@ mod tests {
 
     #[test]
     fn lanes_of_gathers_one_bit_per_byte() {
-        let live = 0x80_00_01_ff_00_03_00_05u64;
-        assert_eq!(lanes_of(live, 0), 0b0011_0101);
-        assert_eq!(lanes_of(live, 1), 0b0001_0100);
-        assert_eq!(lanes_of(live, 7), 0b1001_0000);
+        let live: Bytes = 0x80_00_01_ff_00_03_00_05 | 0x02_00_00_00_00_00_40_00 << 64;
+        assert_eq!(lanes_of(live, 0, 8), 0b0011_0101);
+        assert_eq!(lanes_of(live, 0, 16), 0b0011_0101);
+        assert_eq!(lanes_of(live, 1, 8), 0b0001_0100);
+        assert_eq!(lanes_of(live, 1, 16), 0b1000_0000_0001_0100);
+        assert_eq!(lanes_of(live, 6, 16), 0b0000_0010_0001_0000);
+        assert_eq!(lanes_of(live, 7, 16), 0b1001_0000);
         assert_eq!(union(live), 0xff);
-        assert_eq!(lanes_of_any(live), 0b1011_0101);
-        for m in 0..=255u8 {
-            let spread = SPREAD[m as usize];
-            assert_eq!(lanes_of(spread, 3), m);
-            assert_eq!(lanes_of_any(spread), m);
+        assert_eq!(union(live >> 64), 0x42);
+        assert_eq!(lanes_of_any(live), 0b1000_0010_1011_0101);
+        for m in (0..=Mask::MAX).step_by(7) {
+            let s = spread(m);
+            assert_eq!(lanes_of(s, 3, 16), m);
+            assert_eq!(lanes_of(s, 3, 8), m & 0xff);
+            assert_eq!(lanes_of_any(s), m);
         }
     }
 }

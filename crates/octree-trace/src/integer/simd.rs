@@ -25,7 +25,7 @@ use std::sync::OnceLock;
 
 use octree_core::Tree;
 
-use super::packet::{Lanes, PACKET_LANES, Portable, Wide, packets as kernel};
+use super::packet::{Lanes, Portable, Wide, packets as kernel};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -36,7 +36,7 @@ pub enum Simd {
     Scalar,
     /// Eight lanes in two 256-bit registers (x86-64 AVX2).
     Avx2,
-    /// Eight lanes in one 512-bit register (x86-64 AVX-512 F, DQ, BW, VL
+    /// Sixteen lanes in two 512-bit registers (x86-64 AVX-512 F, DQ, BW, VL
     /// and VBMI, whose byte permute replaces the projection tables'
     /// gathers).
     Avx512,
@@ -45,6 +45,15 @@ pub enum Simd {
 impl Simd {
     /// Every path, narrowest first.
     pub const ALL: [Simd; 3] = [Simd::Scalar, Simd::Avx2, Simd::Avx512];
+
+    /// The rays one packet of the path takes: 16 for AVX-512 (two
+    /// registers of eight, measured faster than one), 8 for the others.
+    pub fn lanes(self) -> usize {
+        match self {
+            Simd::Avx512 => 16,
+            Simd::Scalar | Simd::Avx2 => 8,
+        }
+    }
 
     /// The name `OCTANT_SIMD` and the statistics use.
     pub fn name(self) -> &'static str {
@@ -157,9 +166,10 @@ mod x86 {
 
     use octree_core::{Node, Tree};
 
-    use super::super::packet::rank;
+    use super::super::E;
+    use super::super::packet::{Bytes, Mask, PACKET_LANES};
     use super::super::setup::{Setup, TAB_LEN, TRI_MASK};
-    use super::{Lanes, PACKET_LANES, Wide, kernel};
+    use super::{Lanes, Wide, kernel};
     use crate::ray::IndexRay;
     use crate::{Hit, Stats};
 
@@ -239,6 +249,7 @@ mod x86 {
     }
 
     impl Wide for Avx2 {
+        const LANES: usize = 8;
         #[inline(always)]
         fn splat(x: i64) -> Self {
             // SAFETY: called only inside `avx2` (module doc).
@@ -325,7 +336,7 @@ mod x86 {
             ))
         }
         #[inline(always)]
-        fn low_bytes(self) -> u64 {
+        fn low_bytes(self) -> Bytes {
             // SAFETY: AVX2 as above. Byte 0 of each 64-bit lane to bytes 0
             // and 1 of its 128-bit half, read back as 16-bit words.
             unsafe {
@@ -337,11 +348,11 @@ mod x86 {
                     let s = _mm256_shuffle_epi8(x, ctl);
                     (_mm256_extract_epi16::<0>(s) as u16 as u64) | (_mm256_extract_epi16::<8>(s) as u16 as u64) << 16
                 };
-                half(self.0) | half(self.1) << 32
+                (half(self.0) | half(self.1) << 32) as Bytes
             }
         }
         #[inline(always)]
-        fn count(self, lanes: u8) -> Self {
+        fn count(self, lanes: Mask) -> Self {
             // SAFETY: AVX2 as above. The lanes' bits as all-ones lanes,
             // subtracted (x - (-1) = x + 1).
             unsafe {
@@ -360,79 +371,105 @@ mod x86 {
         }
     }
 
-    /// Eight lanes in one AVX-512 register. Exists only inside [`avx512`]
-    /// (the module doc's rule).
+    /// Sixteen lanes in two AVX-512 registers (lanes 0-7, 8-15). Exists
+    /// only inside [`avx512`] (the module doc's rule).
     #[derive(Clone, Copy)]
-    pub(super) struct Avx512(__m512i);
+    pub(super) struct Avx512(__m512i, __m512i);
 
-    /// `$e` on values that exist only inside [`avx512`], which runs only
-    /// where the CPU has AVX-512 F, DQ, BW, VL and VBMI.
+    /// `f` on both registers, on values that exist only inside [`avx512`],
+    /// which runs only where the CPU has AVX-512 F, DQ, BW, VL and VBMI.
     macro_rules! z {
-        ($e:expr) => {{
+        ($a:expr, $b:expr, |$x:ident, $y:ident| $e:expr) => {{
             // SAFETY: an `Avx512` exists only on a CPU with AVX-512 F, DQ,
-            // BW and VL (module doc).
-            Avx512(unsafe { $e })
+            // BW, VL and VBMI (module doc).
+            unsafe {
+                let ($x, $y) = ($a.0, $b.0);
+                let lo = $e;
+                let ($x, $y) = ($a.1, $b.1);
+                Avx512(lo, $e)
+            }
+        }};
+        ($a:expr, |$x:ident| $e:expr) => {{
+            // SAFETY: as above.
+            unsafe {
+                let $x = $a.0;
+                let lo = $e;
+                let $x = $a.1;
+                Avx512(lo, $e)
+            }
         }};
     }
 
     impl Wide for Avx512 {
+        const LANES: usize = 16;
         #[inline(always)]
         fn splat(x: i64) -> Self {
-            z!(_mm512_set1_epi64(x))
+            // SAFETY: called only inside `avx512` (module doc).
+            let v = unsafe { _mm512_set1_epi64(x) };
+            Avx512(v, v)
         }
         #[inline(always)]
         fn from_lanes(x: &[i64; PACKET_LANES]) -> Self {
-            // (SAFETY: one unaligned 512-bit load of the eight i64 of `x`.)
-            z!(_mm512_loadu_si512(x.as_ptr().cast()))
+            // SAFETY: two unaligned 512-bit loads of the sixteen i64 of `x`;
+            // AVX-512 as in `z!`.
+            unsafe {
+                Avx512(
+                    _mm512_loadu_si512(x.as_ptr().cast()),
+                    _mm512_loadu_si512(x.as_ptr().add(8).cast()),
+                )
+            }
         }
         #[inline(always)]
         fn lanes(self) -> [i64; PACKET_LANES] {
             let mut r = [0i64; PACKET_LANES];
-            // SAFETY: one unaligned 512-bit store of eight i64 into `r`;
-            // AVX-512 as in `z!`.
-            unsafe { _mm512_storeu_si512(r.as_mut_ptr().cast(), self.0) };
+            // SAFETY: two unaligned 512-bit stores of eight i64 each into
+            // `r`; AVX-512 as in `z!`.
+            unsafe {
+                _mm512_storeu_si512(r.as_mut_ptr().cast(), self.0);
+                _mm512_storeu_si512(r.as_mut_ptr().add(8).cast(), self.1);
+            }
             r
         }
         #[inline(always)]
         fn add(self, o: Self) -> Self {
-            z!(_mm512_add_epi64(self.0, o.0))
+            z!(self, o, |x, y| _mm512_add_epi64(x, y))
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
-            z!(_mm512_sub_epi64(self.0, o.0))
+            z!(self, o, |x, y| _mm512_sub_epi64(x, y))
         }
         #[inline(always)]
         fn shl1(self) -> Self {
-            z!(_mm512_slli_epi64::<1>(self.0))
+            z!(self, |x| _mm512_slli_epi64::<1>(x))
         }
         #[inline(always)]
         fn shl28(self) -> Self {
-            z!(_mm512_slli_epi64::<28>(self.0))
+            z!(self, |x| _mm512_slli_epi64::<28>(x))
         }
         #[inline(always)]
         fn sra28(self) -> Self {
-            z!(_mm512_srai_epi64::<28>(self.0))
+            z!(self, |x| _mm512_srai_epi64::<28>(x))
         }
         #[inline(always)]
         fn mul32(self, o: Self) -> Self {
-            z!(_mm512_mul_epi32(self.0, o.0))
+            z!(self, o, |x, y| _mm512_mul_epi32(x, y))
         }
         #[inline(always)]
         fn and(self, o: Self) -> Self {
-            z!(_mm512_and_si512(self.0, o.0))
+            z!(self, o, |x, y| _mm512_and_si512(x, y))
         }
         #[inline(always)]
         fn or(self, o: Self) -> Self {
-            z!(_mm512_or_si512(self.0, o.0))
+            z!(self, o, |x, y| _mm512_or_si512(x, y))
         }
         #[inline(always)]
         fn neg_fill(self) -> Self {
-            z!(_mm512_srai_epi64::<63>(self.0))
+            z!(self, |x| _mm512_srai_epi64::<63>(x))
         }
         #[inline(always)]
         fn zero_fill(self) -> Self {
-            z!(_mm512_movm_epi64(_mm512_cmpeq_epi64_mask(
-                self.0,
+            z!(self, |x| _mm512_movm_epi64(_mm512_cmpeq_epi64_mask(
+                x,
                 _mm512_setzero_si512()
             )))
         }
@@ -443,20 +480,31 @@ mod x86 {
             // the eight bytes read from there lie inside the table,
             // TAB_LEN = TRI_MASK + 8; unaligned element reads are allowed
             // in a gather.)
-            z!(_mm512_and_si512(
-                _mm512_i64gather_epi64::<1>(_mm512_and_si512(self.0, _mm512_set1_epi64(TRI_MASK)), p),
+            z!(self, |x| _mm512_and_si512(
+                _mm512_i64gather_epi64::<1>(_mm512_and_si512(x, _mm512_set1_epi64(TRI_MASK)), p),
                 _mm512_set1_epi64(0xff)
             ))
         }
         #[inline(always)]
-        fn low_bytes(self) -> u64 {
-            // SAFETY: AVX-512 as in `z!`; the truncating pack of the eight
-            // lanes' low bytes into the low 64 bits.
-            unsafe { _mm_cvtsi128_si64(_mm512_cvtepi64_epi8(self.0)) as u64 }
+        fn low_bytes(self) -> Bytes {
+            // SAFETY: AVX-512 as in `z!`; the truncating pack of each
+            // register's eight lanes' low bytes into 64 bits.
+            unsafe {
+                let lo = _mm_cvtsi128_si64(_mm512_cvtepi64_epi8(self.0)) as u64;
+                let hi = _mm_cvtsi128_si64(_mm512_cvtepi64_epi8(self.1)) as u64;
+                lo as Bytes | (hi as Bytes) << 64
+            }
         }
         #[inline(always)]
-        fn count(self, lanes: u8) -> Self {
-            z!(_mm512_mask_add_epi64(self.0, lanes, self.0, _mm512_set1_epi64(1)))
+        fn count(self, lanes: Mask) -> Self {
+            // SAFETY: AVX-512 as in `z!`; a masked add per register.
+            unsafe {
+                let one = _mm512_set1_epi64(1);
+                Avx512(
+                    _mm512_mask_add_epi64(self.0, lanes as u8, self.0, one),
+                    _mm512_mask_add_epi64(self.1, (lanes >> 8) as u8, self.1, one),
+                )
+            }
         }
         #[inline(always)]
         fn prefetch(nodes: &[Node], k: usize) {
@@ -468,18 +516,18 @@ mod x86 {
             // lane's index 7 cat(x) + cat(y) (0..=48) in its low byte, its
             // other bytes 0, so the lane's low byte is the table's entry
             // (the other bytes, table[0], are dropped by `low_bytes`).
-            // SAFETY: AVX-512 as in `z!`; the loads read the 64 bytes of
-            // each table.
-            // (Inner functions, not closures, so that they are inlined.)
+            // Inner functions, not closures, so that they are inlined.
             #[inline(always)]
-            fn cat(x: Avx512) -> __m512i {
-                // SAFETY: AVX-512 as in `z!`.
+            fn cat(x: __m512i) -> __m512i {
+                // SAFETY: AVX-512 as in `z!`. `setup::rank` + 1, clamped to
+                // the categories 0..=6.
                 unsafe {
+                    let r = _mm512_add_epi64(
+                        _mm512_srai_epi64::<28>(x),
+                        _mm512_srai_epi64::<28>(_mm512_add_epi64(x, _mm512_set1_epi64(E - 1))),
+                    );
                     _mm512_min_epi64(
-                        _mm512_max_epi64(
-                            _mm512_add_epi64(rank(x).0, _mm512_set1_epi64(1)),
-                            _mm512_setzero_si512(),
-                        ),
+                        _mm512_max_epi64(_mm512_add_epi64(r, _mm512_set1_epi64(1)), _mm512_setzero_si512()),
                         _mm512_set1_epi64(6),
                     )
                 }
@@ -494,12 +542,20 @@ mod x86 {
                 }
             }
             #[inline(always)]
-            fn half(x: [Avx512; 3], t: &[[u8; 64]; 2]) -> __m512i {
+            fn half(x: [__m512i; 3], t: &[[u8; 64]; 2]) -> __m512i {
                 let (c0, cm, c1) = (cat(x[0]), cat(x[1]), cat(x[2]));
                 // SAFETY: AVX-512 as in `z!`.
                 unsafe { _mm512_or_si512(look(&t[0], c0, cm), look(&t[1], cm, c1)) }
             }
-            z!(_mm512_and_si512(half(u, &setup.split_u), half(v, &setup.split_v)))
+            #[inline(always)]
+            fn both(u: [__m512i; 3], v: [__m512i; 3], setup: &Setup) -> __m512i {
+                // SAFETY: AVX-512 as in `z!`.
+                unsafe { _mm512_and_si512(half(u, &setup.split_u), half(v, &setup.split_v)) }
+            }
+            Avx512(
+                both(u.map(|x| x.0), v.map(|x| x.0), setup),
+                both(u.map(|x| x.1), v.map(|x| x.1), setup),
+            )
         }
     }
 }

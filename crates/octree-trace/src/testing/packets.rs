@@ -9,7 +9,7 @@ use octree_core::Tree;
 use super::SplitMix64;
 use crate::{Hit, IndexRay, ONE, PACKET_LANES, Simd, Stats, trace, trace_packet_on};
 
-/// Eight rays around `ray`, `ray` itself in lane `seed % 8`: the others are
+/// [`PACKET_LANES`] rays around `ray`, `ray` itself in lane `seed % PACKET_LANES`: the others are
 /// its line with both points shifted by a few ticks up to a few units
 /// (mostly the same set-up, so that they walk with it), one of them reversed
 /// (another set-up, traced in its own packet).
@@ -38,7 +38,8 @@ pub fn simd_paths() -> Vec<Simd> {
 }
 
 /// [`crate::trace`] of `ray` through the packet kernel: `ray` traced in a
-/// packet with seven neighbours ([`packet_around`]) on every path of
+/// packet with fifteen neighbours ([`packet_around`]) on every path of
+/// (one packet of sixteen on AVX-512, two of eight on the other paths)
 /// [`simd_paths`]; returns its lane's hit and adds its lane's counters.
 ///
 /// # Panics
