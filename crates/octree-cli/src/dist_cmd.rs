@@ -226,6 +226,7 @@ pub fn render_dist(a: &RenderArgs) -> Result<(), CliError> {
         want_depth: false,
         want_ids: false,
         surface: !a.no_surface,
+        simd: None,
     };
     // The single-process view of the whole tree: framed at the final size,
     // then the camera flags, as `octree render TREE.oct` does.
@@ -356,6 +357,7 @@ fn frames(a: &RenderArgs) -> Result<(), CliError> {
         want_depth: false,
         want_ids: false,
         surface: !a.no_surface,
+        simd: None,
     };
     let start = Instant::now();
     let pb = (rank == 0).then(|| bar("frames", n as u64));

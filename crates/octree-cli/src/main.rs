@@ -332,7 +332,12 @@ struct BuildArgs {
 #[derive(clap::Args, Debug)]
 struct InfoArgs {
     /// A built .oct tree.
-    tree: PathBuf,
+    #[arg(required_unless_present = "cpu")]
+    tree: Option<PathBuf>,
+    /// Print this CPU's paths of the packet kernel instead (scalar, avx2, avx512: which it has, which
+    /// `render` takes, and what OCTANT_SIMD asks for); no tree needed.
+    #[arg(long)]
+    cpu: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -381,6 +386,11 @@ fn resolve_threads(threads: usize) -> usize {
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
+    // A bad OCTANT_SIMD is not fatal (the kernel takes the widest path the
+    // CPU has) but is said once.
+    if let (_, Some(why)) = octree_trace::Simd::choice(std::env::var("OCTANT_SIMD").ok().as_deref()) {
+        eprintln!("octree: warning: {why}");
+    }
     match cli.command {
         Command::Render(a) => {
             a.budget.apply()?;

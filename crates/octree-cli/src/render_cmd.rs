@@ -189,6 +189,7 @@ pub fn run(a: &RenderArgs) -> Result<(), CliError> {
         want_depth: a.depth_out.is_some() || a.verify,
         want_ids: a.id_out.is_some() || a.verify,
         surface: !a.no_surface,
+        simd: None,
     };
     if let Some(paths) = &turntable {
         return crate::orbit::run(a, &loaded, schedule.as_ref(), &opts, outputs, paths);
@@ -301,6 +302,14 @@ fn print_stats(out: &mut impl Write, loaded: &input::Loaded, a: &RenderArgs, s: 
         t.n_leaves()
     )?;
     writeln!(out, "renderer         {}, {} thread(s)", s.schedule, s.threads)?;
+    if !s.simd.is_empty() {
+        writeln!(
+            out,
+            "packet kernel    {} (detected: {}; OCTANT_SIMD=scalar|avx2|avx512 forces one)",
+            s.simd,
+            octree_trace::Simd::detected().name()
+        )?;
+    }
     writeln!(
         out,
         "image            {} x {} -> {}",

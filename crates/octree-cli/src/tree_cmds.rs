@@ -154,14 +154,18 @@ fn load_tree(path: &std::path::Path) -> Result<Tree, CliError> {
 }
 
 pub fn info(a: &InfoArgs) -> Result<(), CliError> {
-    let tree = load_tree(&a.tree)?;
-    let on_disk = std::fs::metadata(&a.tree)
-        .map_err(|e| CliError(format!("{}: {e}", a.tree.display())))?
+    if a.cpu {
+        return cpu_info(a.json);
+    }
+    let path = a.tree.as_ref().expect("clap requires a tree without --cpu");
+    let tree = load_tree(path)?;
+    let on_disk = std::fs::metadata(path)
+        .map_err(|e| CliError(format!("{}: {e}", path.display())))?
         .len();
     let k = tree.kind_counts();
     let spec = tree.channel_spec();
     let info = Info {
-        file: a.tree.display().to_string(),
+        file: path.display().to_string(),
         depth: tree.depth(),
         form: tree.form().name(),
         nodes: Counts {
@@ -196,7 +200,7 @@ pub fn info(a: &InfoArgs) -> Result<(), CliError> {
             scale: tree.frame().scale(),
             offset: tree.frame().offset(),
         },
-        levels: Tree::progressive_levels(&a.tree)?.map(|ls| {
+        levels: Tree::progressive_levels(path)?.map(|ls| {
             ls.iter()
                 .map(|l| LevelJson {
                     depth: l.depth,
@@ -282,4 +286,42 @@ pub fn export_leaves(a: &ExportArgs) -> Result<(), CliError> {
         }
     });
     res.and_then(|()| out.flush()).map_err(stdout_error)
+}
+
+/// `octree info --cpu`: the packet kernel's paths on this CPU.
+fn cpu_info(json: bool) -> Result<(), CliError> {
+    use octree_trace::Simd;
+    let var = std::env::var("OCTANT_SIMD").ok();
+    let (chosen, why) = Simd::choice(var.as_deref());
+    let paths: Vec<serde_json::Value> = Simd::ALL
+        .iter()
+        .map(|p| serde_json::json!({"path": p.name(), "available": p.available(), "lanes": p.lanes()}))
+        .collect();
+    if json {
+        let v = serde_json::json!({
+            "paths": paths,
+            "detected": Simd::detected().name(),
+            "render_uses": chosen.name(),
+            "octant_simd": var,
+            "note": why,
+        });
+        println!("{v}");
+        return Ok(());
+    }
+    for p in Simd::ALL {
+        let state = if p.available() { "available" } else { "not on this CPU" };
+        println!("{:<8} {:>2} lanes  {state}", p.name(), p.lanes());
+    }
+    println!(
+        "render uses {} ({})",
+        chosen.name(),
+        match &var {
+            Some(v) => format!("OCTANT_SIMD={v}"),
+            None => "the widest this CPU has; OCTANT_SIMD=scalar|avx2|avx512 forces one".to_string(),
+        }
+    );
+    if let Some(w) = why {
+        println!("note: {w}");
+    }
+    Ok(())
 }

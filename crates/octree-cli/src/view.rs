@@ -242,6 +242,7 @@ pub fn run(a: &ViewArgs) -> Result<(), CliError> {
             want_depth: false,
             want_ids: false,
             surface: true,
+            simd: None,
         },
         home: cam,
         cam,

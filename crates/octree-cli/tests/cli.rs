@@ -660,3 +660,45 @@ fn lod_max_depth_and_progressive_files() {
     fails(&d, &["render", "cut.oct", "-o", "x.png"], &["cut.oct"]);
     assert!(!d.join("x.png").exists(), "nothing written on failure");
 }
+
+/// `octree info --cpu` names every path of the packet kernel and which this
+/// CPU has; OCTANT_SIMD forces a path the CPU has (the frame's statistics
+/// say which ran), every path renders the same PNG, and a path that is not
+/// one is a warning, not a failure.
+#[test]
+fn simd_paths_are_listed_forced_and_render_the_same_image() {
+    use std::process::Command;
+    let d = temp_dir("simd");
+    write(&d, "box.ron", BOX_SCENE);
+    let v: serde_json::Value = serde_json::from_str(&ok(&d, &["info", "--cpu", "--json"])).unwrap();
+    let paths = v["paths"].as_array().unwrap();
+    let names: Vec<&str> = paths.iter().map(|p| p["path"].as_str().unwrap()).collect();
+    assert_eq!(names, ["scalar", "avx2", "avx512"], "{v}");
+    assert_eq!(paths[0]["available"], true);
+    let mut pngs = Vec::new();
+    for p in paths.iter().filter(|p| p["available"] == true) {
+        let name = p["path"].as_str().unwrap();
+        let png = format!("{name}.png");
+        let o = Command::new(common::BIN)
+            .args([
+                "render", "box.ron", "-o", &png, "--json", "--width", "61", "--height", "47",
+            ])
+            .env("OCTANT_SIMD", name)
+            .current_dir(&d)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let f: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(f["frame"]["simd"], name, "{f}");
+        pngs.push(std::fs::read(d.join(&png)).unwrap());
+    }
+    assert!(pngs.windows(2).all(|w| w[0] == w[1]), "the paths' images differ");
+    let o = Command::new(common::BIN)
+        .args(["info", "--cpu"])
+        .env("OCTANT_SIMD", "avx3")
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(stderr(&o).contains("OCTANT_SIMD=avx3: not a path"), "{}", stderr(&o));
+}

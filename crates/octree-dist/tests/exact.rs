@@ -97,6 +97,7 @@ fn whole(tree: &Tree, cam: &Camera, sh: &Shading, schedule: &dyn Schedule) -> Re
         want_depth: true,
         want_ids: true,
         surface: true,
+        simd: None,
     };
     render(tree, cam, sh, schedule, &opts).unwrap()
 }

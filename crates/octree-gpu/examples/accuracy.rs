@@ -60,6 +60,7 @@ fn main() {
                 want_depth: true,
                 want_ids: true,
                 surface: planes,
+                simd: None,
             };
             let mut cpu_best = f64::INFINITY;
             let mut cpu = None;

@@ -42,6 +42,7 @@ fn cpu(tree: &Tree, cam: &Camera, surface: bool) -> RenderedFrame {
         want_depth: true,
         want_ids: true,
         surface,
+        simd: None,
     };
     render(tree, cam, &Shading::default(), &FullSchedule, &o).unwrap()
 }

@@ -41,6 +41,7 @@ fn main() {
         want_depth: true,
         want_ids: true,
         surface: false,
+        simd: None,
     };
     println!("{w}x{h}, build depth {depth}, {threads} render thread(s), fastest of {reps}");
     println!();

@@ -56,6 +56,7 @@ fn main() {
         want_depth: true,
         want_ids: true,
         surface: false,
+        simd: None,
     };
     let sh = Shading::default();
     let full = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();

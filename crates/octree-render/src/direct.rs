@@ -317,6 +317,7 @@ mod tests {
             want_depth: false,
             want_ids: true,
             surface: false,
+            simd: None,
         };
         let rc = render(&tree, &cam, &shading, &FullSchedule, &ro).unwrap();
         let dr = render_direct(&tree, &cam, &shading, &ro).unwrap();

@@ -11,13 +11,20 @@
 //! `P`: the full trace's hit. A block whose cone meets no occupied leaf is a
 //! miss without rays. It has no colour coherence: it never guesses a pixel.
 //!
+//! Where the packet kernel has a SIMD path (`octree_trace::Simd`), the
+//! blocks the cones do not prove empty are traced in packets from the root
+//! instead (full tracing's hits, so the same frame): resuming each ray alone
+//! was slower than a packet lane (iso512 at 1600x1200, one thread, AVX-512:
+//! 0.29 s resumed, 0.19 s in packets; the spheres scene of the peer
+//! benchmark 0.39 s and 0.29 s). The scalar path resumes as above.
+//!
 //! Not here: the paper's schedules (`coherent`), cones and clearances
 //! (`octree-coherence`).
 
 use octree_coherence::{Cone, Locator, clearance};
-use octree_trace::Stats;
+use octree_trace::{Simd, Stats};
 
-use crate::schedule::{FrameContext, PixelResult, Provenance, Schedule, Tile, TileOut};
+use crate::schedule::{FrameContext, PixelResult, Provenance, Schedule, Tile, TileOut, trace_in_packets};
 
 /// The exact schedule's default block side. Measured at 1600x1200, one
 /// thread (`octree render SCENE --schedule exact --spacing S`, fastest of
@@ -116,6 +123,13 @@ impl Schedule for ExactSchedule {
                             out.write(px, py, ctx.background(Provenance::Culled));
                         }
                     }
+                    continue;
+                }
+                if ctx.simd() != Simd::Scalar {
+                    // The block's rays through the packet kernel: full
+                    // tracing's hits (measured faster than resuming each
+                    // ray alone: `FrameContext::simd`'s note).
+                    trace_in_packets(ctx, &rays, [bx, by, x1 + 1, y1 + 1], out);
                     continue;
                 }
                 for py in by..=y1 {

@@ -19,6 +19,7 @@ use crate::camera::Camera;
 use crate::error::{RenderError, RenderErrorKind};
 use crate::schedule::{FrameContext, Provenance, Schedule, Tile, TileOut, TileStats};
 use crate::shade::Shading;
+use octree_trace::Simd;
 
 /// How to run a frame. The default: all cores, no depth, no ids.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -34,6 +35,13 @@ pub struct RenderOptions {
     /// (`FrameContext::with_surface`); off, frames are as without the
     /// channel, bit for bit.
     pub surface: bool,
+    /// The packet kernel's path (`octree_trace::Simd`), `None` for the
+    /// process's ([`Simd::active`]). Every path gives the same image; the
+    /// scalar one traces one ray at a time (and the exact schedule resumes
+    /// each pixel's ray, `crate::ExactSchedule`).
+    ///
+    /// A path this CPU lacks is an error of [`render`].
+    pub simd: Option<Simd>,
 }
 
 impl RenderOptions {
@@ -62,6 +70,10 @@ pub struct RenderProgress {
 pub struct FrameStats {
     /// The schedule (`"full"`, ...) or `"direct"`.
     pub schedule: String,
+    /// The packet kernel's path the frame traced on (`"scalar"`, `"avx2"`,
+    /// `"avx512"`: `octree_trace::Simd::name`), empty for renderers that do
+    /// not trace rays on the CPU.
+    pub simd: String,
     /// Image width.
     pub width: u32,
     /// Image height.
@@ -208,7 +220,16 @@ pub fn render_with_progress(
         .num_threads(threads)
         .build()
         .map_err(|e| RenderError::new(RenderErrorKind::Options(format!("cannot start {threads} threads: {e}"))))?;
-    let ctx = FrameContext::new(tree, camera, shading).with_surface(opts.surface);
+    let mut ctx = FrameContext::new(tree, camera, shading).with_surface(opts.surface);
+    if let Some(simd) = opts.simd {
+        if !simd.available() {
+            return Err(RenderError::new(RenderErrorKind::Options(format!(
+                "this CPU lacks the {} path of the packet kernel",
+                simd.name()
+            ))));
+        }
+        ctx = ctx.with_simd(simd);
+    }
     let (w, h) = (camera.width(), camera.height());
     let tiles = Tile::grid(w, h, schedule.tile_size());
     let total = tiles.len() as u64;
@@ -280,6 +301,7 @@ pub fn render_with_progress(
 
     let mut stats = FrameStats::from_tiles(&sums);
     stats.schedule = schedule.name().to_string();
+    stats.simd = ctx.simd().name().to_string();
     stats.width = w;
     stats.height = h;
     stats.threads = threads;
@@ -360,6 +382,7 @@ mod tests {
                     want_depth: true,
                     want_ids: true,
                     surface: false,
+                    simd: None,
                 };
                 render(&tree, &cam, &shading, &FullSchedule, &opts).unwrap()
             })
@@ -401,6 +424,7 @@ mod tests {
             want_depth: false,
             want_ids: true,
             surface: false,
+            simd: None,
         };
         for schedule in [&FullSchedule as &dyn Schedule, &crate::ExactSchedule::default()] {
             let f = render(&tree, &cam, &shading, schedule, &opts).unwrap();

@@ -750,27 +750,39 @@ impl Schedule for FullSchedule {
             }
             return;
         }
-        // Packets of 4 x (lanes / 4) pixels (fewer at the tile's edges).
-        let (pw, ph) = (PACKET_W, (ctx.simd().lanes() / PACKET_W as usize) as u32);
-        let (x1, y1) = (tile.x0 + tile.width, tile.y0 + tile.height);
-        for by in (tile.y0..y1).step_by(ph as usize) {
-            for bx in (tile.x0..x1).step_by(pw as usize) {
-                let mut at = [(bx, by); PACKET_LANES];
-                let mut n = 0;
-                for py in by..(by + ph).min(y1) {
-                    for px in bx..(bx + pw).min(x1) {
-                        at[n] = (px, py);
-                        n += 1;
-                    }
+        trace_in_packets(
+            ctx,
+            &rays,
+            [tile.x0, tile.y0, tile.x0 + tile.width, tile.y0 + tile.height],
+            out,
+        );
+    }
+}
+
+/// Full tracing of the pixels `x0..x1` x `y0..y1` of a tile through the
+/// packet kernel ([`FrameContext::trace_packet_into`]), in packets of
+/// `PACKET_W x (lanes / PACKET_W)` pixels (fewer at the edges), each pixel
+/// put as traced.
+pub(crate) fn trace_in_packets(ctx: &FrameContext<'_>, rays: &TileRays<'_>, area: [u32; 4], out: &mut TileOut) {
+    let [x0, y0, x1, y1] = area;
+    let (pw, ph) = (PACKET_W, (ctx.simd().lanes() / PACKET_W as usize) as u32);
+    for by in (y0..y1).step_by(ph as usize) {
+        for bx in (x0..x1).step_by(pw as usize) {
+            let mut at = [(bx, by); PACKET_LANES];
+            let mut n = 0;
+            for py in by..(by + ph).min(y1) {
+                for px in bx..(bx + pw).min(x1) {
+                    at[n] = (px, py);
+                    n += 1;
                 }
-                let mut res = [PixelResult::untraced(rays.pixel_ray(bx, by)); PACKET_LANES];
-                for (r, &(px, py)) in res[1..n].iter_mut().zip(&at[1..]) {
-                    *r = PixelResult::untraced(rays.pixel_ray(px, py));
-                }
-                ctx.trace_packet_into(&mut res[..n]);
-                for (r, &(px, py)) in res[..n].iter().zip(&at) {
-                    out.put(ctx, px, py, r, Provenance::Traced);
-                }
+            }
+            let mut res = [PixelResult::untraced(rays.pixel_ray(bx, by)); PACKET_LANES];
+            for (r, &(px, py)) in res[1..n].iter_mut().zip(&at[1..]) {
+                *r = PixelResult::untraced(rays.pixel_ray(px, py));
+            }
+            ctx.trace_packet_into(&mut res[..n]);
+            for (r, &(px, py)) in res[..n].iter().zip(&at) {
+                out.put(ctx, px, py, r, Provenance::Traced);
             }
         }
     }

@@ -11,6 +11,7 @@ use octree_render::{
     Camera, Coherence, CoherentSchedule, ExactSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading,
     render,
 };
+use octree_trace::Simd;
 use proptest::prelude::*;
 
 fn channels() -> ChannelSpec {
@@ -82,14 +83,25 @@ fn spheres_scene() -> (Tree, Camera) {
 }
 
 fn frame(tree: &Tree, cam: &Camera, s: &dyn Schedule, threads: usize) -> RenderedFrame {
+    frame_on(tree, cam, s, threads, None)
+}
+
+/// [`frame`] on the packet kernel's path `simd` (`None`: the process's).
+fn frame_on(tree: &Tree, cam: &Camera, s: &dyn Schedule, threads: usize, simd: Option<Simd>) -> RenderedFrame {
     let o = RenderOptions {
         threads,
         want_depth: true,
         want_ids: true,
         surface: false,
+        simd,
     };
     render(tree, cam, &Shading::default(), s, &o).expect("renders")
 }
+
+/// The exact schedule's two forms: each pixel's ray resumed after its
+/// block's certificate (the scalar path), and the blocks the cones do not
+/// prove empty traced in packets (the process's path, where it has SIMD).
+const EXACT_PATHS: [Option<Simd>; 2] = [Some(Simd::Scalar), None];
 
 /// Pixels whose hit leaf differs, counted straight from the id buffers.
 fn leaf_mismatches(a: &RenderedFrame, b: &RenderedFrame) -> usize {
@@ -102,14 +114,22 @@ fn exact_schedule_equals_full_tracing() {
     for (tree, cam) in [pole_scene(), spheres_scene()] {
         let full = frame(&tree, &cam, &FullSchedule, 2);
         for spacing in [2, 4, 8] {
-            let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), 2);
-            assert_eq!(leaf_mismatches(&full, &exact), 0, "exact-{spacing}: leaves differ");
-            assert_eq!(full.rgb, exact.rgb, "exact-{spacing}: image differs");
-            assert!(
-                exact.stats.fork_restarts > 0,
-                "exact-{spacing} restarted nothing: {:?}",
-                exact.stats
-            );
+            for simd in EXACT_PATHS {
+                let exact = frame_on(&tree, &cam, &ExactSchedule::new(spacing), 2, simd);
+                assert_eq!(
+                    leaf_mismatches(&full, &exact),
+                    0,
+                    "exact-{spacing} {simd:?}: leaves differ"
+                );
+                assert_eq!(full.rgb, exact.rgb, "exact-{spacing} {simd:?}: image differs");
+                if simd == Some(Simd::Scalar) {
+                    assert!(
+                        exact.stats.fork_restarts > 0,
+                        "exact-{spacing} restarted nothing: {:?}",
+                        exact.stats
+                    );
+                }
+            }
         }
     }
 }
@@ -152,8 +172,8 @@ fn exact_schedule_at_the_cube_faces_equals_full_tracing() {
     ] {
         let cam = Camera::new(eye, target, [0.0, 0.0, 1.0], 50.0, 97, 71).expect("camera");
         let full = frame(&tree, &cam, &FullSchedule, 1);
-        for spacing in [2, 8, 16] {
-            let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), 1);
+        for (spacing, simd) in [2, 8, 16].into_iter().flat_map(|s| EXACT_PATHS.map(|p| (s, p))) {
+            let exact = frame_on(&tree, &cam, &ExactSchedule::new(spacing), 1, simd);
             assert_eq!(
                 leaf_mismatches(&full, &exact),
                 0,
@@ -161,8 +181,12 @@ fn exact_schedule_at_the_cube_faces_equals_full_tracing() {
             );
             assert_eq!(full.rgb, exact.rgb, "{eye:?} exact-{spacing}: image differs");
             assert_eq!(full.depth, exact.depth, "{eye:?} exact-{spacing}: depths differ");
-            // Rays traced from the root are (nearly) only those that miss
-            // the cube: a hit is resumed, from a certificate or the entry.
+            if simd != Some(Simd::Scalar) {
+                continue;
+            }
+            // Resuming, rays traced from the root are (nearly) only those
+            // that miss the cube: a hit is resumed, from a certificate or
+            // the entry.
             let st = &exact.stats;
             let misses = st.root_traces + st.fork_restarts - st.hits;
             assert!(

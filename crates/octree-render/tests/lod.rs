@@ -30,6 +30,7 @@ fn threshold_zero_is_exact_and_positive_is_cheaper() {
         want_depth: true,
         want_ids: true,
         surface: false,
+        simd: None,
     };
     let sh = Shading::default();
     let exact = render(&tree, &cam, &sh, &FullSchedule, &ro).unwrap();

@@ -11,6 +11,7 @@ use octree_render::{
     Camera, Coherence, CoherentSchedule, ExactSchedule, FullSchedule, RenderOptions, RenderedFrame, Schedule, Shading,
     render,
 };
+use octree_trace::Simd;
 
 const BALLS: [([f64; 3], f64); 3] = [([-1.5, 1.0, 0.0], 1.0), ([1.2, 0.7, 0.8], 0.7), ([0.3, 0.5, -1.6], 0.5)];
 
@@ -44,11 +45,24 @@ fn scene() -> (Tree, Camera) {
 }
 
 fn frame(tree: &Tree, cam: &Camera, s: &dyn Schedule, threads: usize, surface: bool) -> RenderedFrame {
+    frame_on(tree, cam, s, threads, surface, None)
+}
+
+/// [`frame`] on the packet kernel's path `simd` (`None`: the process's).
+fn frame_on(
+    tree: &Tree,
+    cam: &Camera,
+    s: &dyn Schedule,
+    threads: usize,
+    surface: bool,
+    simd: Option<Simd>,
+) -> RenderedFrame {
     let o = RenderOptions {
         threads,
         want_depth: true,
         want_ids: true,
         surface,
+        simd,
     };
     render(tree, cam, &Shading::default(), s, &o).expect("renders")
 }
@@ -58,11 +72,16 @@ fn exact_schedule_equals_full_tracing_with_refinement() {
     let (tree, cam) = scene();
     let full = frame(&tree, &cam, &FullSchedule, 2, true);
     for (spacing, threads) in [(4, 1), (8, 2), (8, 3)] {
-        let exact = frame(&tree, &cam, &ExactSchedule::new(spacing), threads, true);
-        assert_eq!(full.ids, exact.ids, "exact-{spacing}: leaves differ");
-        assert_eq!(full.rgb, exact.rgb, "exact-{spacing}: image differs");
-        assert_eq!(full.depth, exact.depth, "exact-{spacing}: depths differ");
-        assert!(exact.stats.fork_restarts > 0);
+        // The resumed form (scalar path) and the packets (the process's).
+        for simd in [Some(Simd::Scalar), None] {
+            let exact = frame_on(&tree, &cam, &ExactSchedule::new(spacing), threads, true, simd);
+            assert_eq!(full.ids, exact.ids, "exact-{spacing} {simd:?}: leaves differ");
+            assert_eq!(full.rgb, exact.rgb, "exact-{spacing} {simd:?}: image differs");
+            assert_eq!(full.depth, exact.depth, "exact-{spacing} {simd:?}: depths differ");
+            if simd.is_some() {
+                assert!(exact.stats.fork_restarts > 0);
+            }
+        }
     }
     // The paper's schedules refine too: most of their pixels agree.
     for kind in [Coherence::Linear, Coherence::Area] {

@@ -44,6 +44,7 @@ fn render_scene(name: &str, threads: usize) -> RenderedFrame {
         want_depth: false,
         want_ids: true,
         surface: false,
+        simd: None,
     };
     render(&tree, &camera, &scene.shading(), &FullSchedule, &opts).unwrap()
 }

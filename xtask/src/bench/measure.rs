@@ -153,6 +153,7 @@ pub fn frame(
         want_depth: true,
         want_ids: true,
         surface: true,
+        simd: None,
     };
     Ok(match r {
         Renderer::Traced(s) if threads == 1 => {

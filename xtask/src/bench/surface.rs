@@ -260,6 +260,7 @@ fn frame(tree: &Tree, cam: &Camera, sh: &Shading, s: &dyn Schedule, surface: boo
         want_depth: true,
         want_ids: true,
         surface,
+        simd: None,
     };
     Ok(render(tree, cam, sh, s, &o)?)
 }
