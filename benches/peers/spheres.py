@@ -2,7 +2,8 @@
 """The peer benchmark's second scene: seeded random spheres.
 
 Writes OUT/spheres.ron (the Octant scene: the spheres' union at DEPTH in the
-unit cube, stored normals, the iso512 view and lights) and OUT/spheres.txt
+unit cube, stored normals and surface planes (hits on the spheres, not on
+the voxels), the iso512 lights, the view of embree_spheres.cpp) and OUT/spheres.txt
 (one `x y z r` line per sphere, for embree_spheres.cpp). COUNT spheres with
 centres uniform in [0.1, 0.9]^3 and radii uniform in [R, 4R] (a 4x spread),
 from a fixed linear congruential sequence seeded with SEED, so every run and
@@ -45,7 +46,7 @@ with open(os.path.join(out, "spheres.ron"), "w") as f:
     f.write("    ]),\n")
     f.write(f"""    depth: {depth},
     form: Shell,
-    channels: (normal: Some(Oct16), colour: None, diffuse: false),
+    channels: (normal: Some(Oct16), colour: None, diffuse: false, surface: Some(Plane8)),
     margin: 0.0,
     scene_box: Some((min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0))),
     lighting: Normals,
@@ -55,7 +56,7 @@ with open(os.path.join(out, "spheres.ron"), "w") as f:
     ],
     ambient: 0.2,
     background: (20, 22, 30),
-    camera: (eye: (1.2162, -0.541747, 1.12735), target: (0.5, 0.5, 0.32), up: (0.0, 0.0, 1.0), fov_y: 45.0),
+    camera: (eye: (1.5, -0.6, 1.25), target: (0.5, 0.5, 0.5), up: (0.0, 0.0, 1.0), fov_y: 45.0),
     image: (width: 1600, height: 1200),
 )
 """)

@@ -46,6 +46,8 @@ with open(os.path.join(runs, "machine.txt")) as f:
 frames = {}
 meta = {}
 for path in sorted(glob.glob(os.path.join(runs, "r*-*.json*"))):
+    if "-spheres-" in os.path.basename(path):
+        continue  # the second scene's (spheres_table.py)
     rnd = int(re.match(r"r(\d+)-", os.path.basename(path)).group(1))
     if path.endswith(".jsonl"):
         for rec in lines(path):
@@ -81,6 +83,7 @@ memory = {
 rows = [
     ("octant", "full", "Octant `--schedule full`", "octant-full"),
     ("octant", "exact", "Octant `--schedule exact`", "octant-exact"),
+    ("octant", "full+scalar", "Octant full, scalar path (`OCTANT_SIMD=scalar`)", "octant-full+scalar"),
     ("octant+surface", "full+surface", "Octant full, surface channel", "octant-full+surface"),
     ("octant+surface", "exact+surface", "Octant exact, surface channel", "octant-exact+surface"),
     ("embree", "x1", "Embree `rtcIntersect1`", "embree-x1"),
@@ -140,8 +143,10 @@ for _, _, label, dname in rows:
     for t in threads[1:]:
         if not same(f"{dname}-t{threads[0]}", f"{dname}-t{t}"):
             failures.append(f"{label}: depth at {t} threads differs from {threads[0]} thread(s)")
-exact_equals_full = same(f"octant-exact-t{threads[0]}", f"octant-full-t{threads[0]}") and same(
-    f"octant-exact+surface-t{threads[0]}", f"octant-full+surface-t{threads[0]}"
+exact_equals_full = (
+    same(f"octant-exact-t{threads[0]}", f"octant-full-t{threads[0]}")
+    and same(f"octant-exact+surface-t{threads[0]}", f"octant-full+surface-t{threads[0]}")
+    and same(f"octant-full+scalar-t{threads[0]}", f"octant-full-t{threads[0]}")
 )
 packets_equal_x1 = {m: same(f"embree-{m}-t{threads[0]}", f"embree-x1-t{threads[0]}") for m in ("x8", "x16")}
 
@@ -157,7 +162,7 @@ notes = (
     f"reference hits {100 * ref['hits'] / ref['rays']:.2f} %); Octant tree {info['nodes']['leaves']:,} "
     f"leaves at depth {info['depth']}; Embree mesh {meta['embree']['triangles']:,} triangles, "
     f"{meta['embree']['vertices']:,} vertices; OpenVDB level set {meta['openvdb']['active_voxels']:,} active voxels. "
-    f"Octant exact depth == full depth: {exact_equals_full}; Embree packet depths == rtcIntersect1's: "
+    f"Octant exact and scalar-path depth == full depth: {exact_equals_full}; Embree packet depths == rtcIntersect1's: "
     + ", ".join(f"{m} {v}" for m, v in packets_equal_x1.items())
     + "."
 )

@@ -1,0 +1,210 @@
+// embree_spheres.cpp: the Embree 3 side of the peer benchmark's second scene
+// (issue 29): seeded random spheres (benches/peers/spheres.py writes them, one
+// `x y z r` line each), traced as Embree's own sphere primitive
+// (RTC_GEOMETRY_TYPE_SPHERE_POINT, an exact ray-sphere test in float) from the
+// spheres view below: one primary ray per pixel centre with rtcIntersect1,
+// rtcIntersect8 (4x2 pixel packets) and rtcIntersect16 (4x4), each at every
+// thread count asked, timed and shaded as embree_iso.cpp does (ray
+// generation, tracing, a two-light Lambert shade from the geometric normal,
+// the depth store).
+//
+// With --reference OUT it instead writes the exact depth of every 4th pixel
+// in x and y (the reference of depth_error.cpp): each ray against every
+// sphere in double precision, the nearest entry at t >= 0.
+//
+// Prints one JSON line per (mode, threads) frame. With --depth-out P,
+// writes each frame's depth to P-<mode>-t<threads>.f32.
+//
+// Built by benches/peers/run:
+//   g++ -O2 -march=native -ffp-contract=off -std=c++17 embree_spheres.cpp -lembree3 -pthread
+// Usage: embree_spheres --spheres spheres.txt --width 1600 --height 1200 --threads 1,2 [--depth-out PREFIX]
+//        embree_spheres --spheres spheres.txt --width 1600 --height 1200 --reference ref.f32
+#include <embree3/rtcore.h>
+
+#include "common.h"
+
+using namespace peers;
+
+namespace {
+
+struct Ball { double c[3], r; };
+
+std::vector<Ball> read_spheres(const std::string& path) {
+    FILE* f = std::fopen(path.c_str(), "r");
+    if (!f) { std::fprintf(stderr, "cannot read %s\n", path.c_str()); std::exit(1); }
+    std::vector<Ball> v;
+    Ball b;
+    while (std::fscanf(f, "%lf %lf %lf %lf", &b.c[0], &b.c[1], &b.c[2], &b.r) == 4) v.push_back(b);
+    std::fclose(f);
+    if (v.empty()) { std::fprintf(stderr, "%s: no spheres\n", path.c_str()); std::exit(1); }
+    return v;
+}
+
+// The view of the spheres scene (spheres.py writes the same camera).
+Camera spheres_camera(int w, int h) {
+    return Camera({1.5, -0.6, 1.25}, {0.5, 0.5, 0.5}, {0.0, 0.0, 1.0}, 45.0, w, h);
+}
+
+struct Tracer {
+    RTCScene scene;
+    const Camera& cam;
+    Shade shade;
+    Frame& f;
+
+    void store(int x, int y, float t, float nx, float ny, float nz, V3 d) {
+        size_t i = size_t(y) * f.w + x;
+        f.depth[i] = t;
+        f.grey[i] = shade(nx, ny, nz, float(d.x), float(d.y), float(d.z));
+    }
+
+    void rows1(int y0, int y1) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        for (int y = y0; y < y1; ++y)
+            for (int x = 0; x < f.w; ++x) {
+                V3 d = cam.dir(x, y);
+                RTCRayHit rh;
+                rh.ray.org_x = float(cam.eye.x); rh.ray.org_y = float(cam.eye.y); rh.ray.org_z = float(cam.eye.z);
+                rh.ray.dir_x = float(d.x); rh.ray.dir_y = float(d.y); rh.ray.dir_z = float(d.z);
+                rh.ray.tnear = 0.0f; rh.ray.tfar = MISS; rh.ray.time = 0.0f;
+                rh.ray.mask = UINT32_MAX; rh.ray.id = 0; rh.ray.flags = 0;
+                rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+                rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+                rtcIntersect1(scene, &ctx, &rh);
+                if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) store(x, y, rh.ray.tfar, rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z, d);
+            }
+    }
+
+    template <int PW, int PH, class RH, class Isect>
+    void rows_packet(int y0, int y1, Isect isect) {
+        constexpr int N = PW * PH;
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        for (int y = y0; y < y1; y += PH)
+            for (int x = 0; x < f.w; x += PW) {
+                alignas(64) int valid[N];
+                RH rh;
+                V3 dirs[N];
+                for (int l = 0; l < N; ++l) {
+                    int px = x + l % PW, py = y + l / PW;
+                    valid[l] = px < f.w && py < y1 ? -1 : 0;
+                    V3 d = valid[l] ? cam.dir(px, py) : cam.forward;
+                    dirs[l] = d;
+                    rh.ray.org_x[l] = float(cam.eye.x); rh.ray.org_y[l] = float(cam.eye.y); rh.ray.org_z[l] = float(cam.eye.z);
+                    rh.ray.dir_x[l] = float(d.x); rh.ray.dir_y[l] = float(d.y); rh.ray.dir_z[l] = float(d.z);
+                    rh.ray.tnear[l] = 0.0f; rh.ray.tfar[l] = MISS; rh.ray.time[l] = 0.0f;
+                    rh.ray.mask[l] = UINT32_MAX; rh.ray.id[l] = 0; rh.ray.flags[l] = 0;
+                    rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+                    rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+                }
+                isect(valid, scene, &ctx, &rh);
+                for (int l = 0; l < N; ++l)
+                    if (valid[l] && rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID)
+                        store(x + l % PW, y + l / PW, rh.ray.tfar[l], rh.hit.Ng_x[l], rh.hit.Ng_y[l], rh.hit.Ng_z[l], dirs[l]);
+            }
+    }
+};
+
+// The nearest entry t >= 0 of the ray (o, d), d a unit vector, into any
+// ball, in double: the smaller root of |o + t d - c|^2 = r^2 (the larger when
+// the origin is inside). MISS when none.
+float exact_hit(const std::vector<Ball>& balls, V3 o, V3 d) {
+    double best = INFINITY;
+    for (const Ball& b : balls) {
+        double ox = o.x - b.c[0], oy = o.y - b.c[1], oz = o.z - b.c[2];
+        double half_b = ox * d.x + oy * d.y + oz * d.z;
+        double c = ox * ox + oy * oy + oz * oz - b.r * b.r;
+        double disc = half_b * half_b - c;
+        if (disc < 0) continue;
+        double s = std::sqrt(disc);
+        double t = -half_b - s;
+        if (t < 0) t = -half_b + s;
+        if (t >= 0 && t < best) best = t;
+    }
+    return best == INFINITY ? MISS : float(best);
+}
+
+std::vector<int> int_list(const char* s) {
+    std::vector<int> v;
+    for (const char* p = s; *p;) {
+        v.push_back(std::atoi(p));
+        while (*p && *p != ',') ++p;
+        if (*p) ++p;
+    }
+    return v;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::vector<Ball> balls = read_spheres(flag(argc, argv, "--spheres", "spheres.txt"));
+    int w = std::atoi(flag(argc, argv, "--width", "1600"));
+    int h = std::atoi(flag(argc, argv, "--height", "1200"));
+    Camera cam = spheres_camera(w, h);
+    std::string reference = flag(argc, argv, "--reference", "");
+    if (!reference.empty()) {
+        int rw = w / 4, rh = h / 4;
+        std::vector<float> depth(size_t(rw) * rh);
+        unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+        double a = now();
+        parallel_rows(rh, 1, int(hw), [&](int y0, int y1) {
+            for (int j = y0; j < y1; ++j)
+                for (int i = 0; i < rw; ++i) depth[size_t(j) * rw + i] = exact_hit(balls, cam.eye, cam.dir(4 * i, 4 * j));
+        });
+        uint64_t hits = 0;
+        for (float t : depth) hits += t != MISS;
+        write_depth(reference, depth);
+        std::printf("{\"renderer\":\"reference\",\"spheres\":%zu,\"width\":%d,\"height\":%d,\"rays\":%zu,\"hits\":%llu,"
+                    "\"trace_seconds\":%.3f}\n",
+                    balls.size(), rw, rh, depth.size(), (unsigned long long)hits, now() - a);
+        return 0;
+    }
+    std::vector<int> thread_counts = int_list(flag(argc, argv, "--threads", "1,2"));
+    std::string depth_out = flag(argc, argv, "--depth-out", "");
+
+    double t0 = now();
+    std::vector<float> points;  // x, y, z, r per sphere (RTC_FORMAT_FLOAT4)
+    for (const Ball& b : balls)
+        for (double v : {b.c[0], b.c[1], b.c[2], b.r}) points.push_back(float(v));
+    RTCDevice dev = rtcNewDevice(nullptr);
+    if (!dev) { std::fprintf(stderr, "rtcNewDevice failed\n"); return 1; }
+    RTCScene scene = rtcNewScene(dev);
+    rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_HIGH);
+    RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_SPHERE_POINT);
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, points.data(), 0, 4 * sizeof(float),
+                               balls.size());
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+    rtcCommitScene(scene);
+    if (rtcGetDeviceError(dev) != RTC_ERROR_NONE) { std::fprintf(stderr, "Embree error %d\n", rtcGetDeviceError(dev)); return 1; }
+    double t1 = now();
+
+    const char* modes[] = {"x1", "x8", "x16"};
+    for (int threads : thread_counts)
+        for (const char* mode : modes) {
+            Frame f(w, h);
+            Tracer tr{scene, cam, Shade{}, f};
+            double a = now();
+            const std::string m = mode;
+            parallel_rows(h, 4, threads, [&](int y0, int y1) {
+                if (m == "x1") tr.rows1(y0, y1);
+                else if (m == "x8") tr.rows_packet<4, 2, RTCRayHit8>(y0, y1, rtcIntersect8);
+                else tr.rows_packet<4, 4, RTCRayHit16>(y0, y1, rtcIntersect16);
+            });
+            double b = now();
+            uint64_t grey = 0;
+            for (uint8_t c : f.grey) grey += c;
+            std::printf("{\"renderer\":\"embree\",\"mode\":\"%s\",\"threads\":%d,\"spheres\":%zu,\"width\":%d,"
+                        "\"height\":%d,\"seconds\":%.6f,\"hits\":%llu,\"grey_sum\":%llu,\"bvh_seconds\":%.3f}\n",
+                        mode, threads, balls.size(), w, h, b - a, (unsigned long long)f.hits(),
+                        (unsigned long long)grey, t1 - t0);
+            std::fflush(stdout);
+            if (!depth_out.empty())
+                write_depth(depth_out + "-" + mode + "-t" + std::to_string(threads) + ".f32", f.depth);
+        }
+    rtcReleaseScene(scene);
+    rtcReleaseDevice(dev);
+}
