@@ -722,14 +722,14 @@ pub trait Schedule: Sync {
 /// Full tracing: every pixel traced from the root. The reference every other
 /// schedule is compared against.
 ///
-/// Each pixel's ray goes through the frame's grid of the top of the tree
-/// ([`octree_trace::trace_grid`], with the ray's surface-plane filter when
-/// hits are refined): the hit of its single trace from the root, with the
-/// root and the three levels below it crossed by an exact line walk instead
-/// of node by node. Measured on iso512 at 1600x1200, one thread
-/// (`examples/frame.rs`, interleaved runs): 0.53 s in packets of 4 x 2
-/// (`octree_trace::trace_packet`, the previous form), 0.47 s through the
-/// grid; callgrind 5,654 M -> 5,063 M instructions for the frame.
+/// Where the CPU has a SIMD path of the packet kernel
+/// ([`FrameContext::simd`]), pixels go through it 4 x 4 (AVX-512) or 4 x 2
+/// (AVX2) at a time ([`FrameContext::trace_packet_into`]); on the scalar path
+/// each pixel's ray goes through the frame's grid of the top of the tree
+/// ([`octree_trace::trace_grid`]). Both give every ray its single trace's hit
+/// (with the ray's surface-plane filter when hits are refined), so the frame
+/// is the same bit for bit; the node counts differ (from the root in packets,
+/// below the grid on the scalar path). Figures in `docs/BENCHMARKS.md`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FullSchedule;
 

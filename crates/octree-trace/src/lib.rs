@@ -5,9 +5,11 @@
 //! table), one walk generic over what stops it (first hit, a leaf filter,
 //! level of detail, a resume point), the top of a tree as a dense grid that
 //! a ray crosses by an exact integer line walk before the walk takes over
-//! below it (`TopGrid`, `trace_grid`: full tracing's form), a packet walk
-//! that takes up to eight rays of one set-up down the tree together with
-//! each ray's own answer (`trace_packet`), the sub-voxel surface test as a leaf
+//! below it (`TopGrid`, `trace_grid`: the scalar path's full tracing), the
+//! packet kernel that takes 16 rays of one set-up (8 without AVX-512) down
+//! the tree together, each lane's integer state in SIMD registers and each
+//! ray's own answer (`trace_packet`, `trace_packet_on`; its paths, AVX-512,
+//! AVX2 and a portable form, chosen at run time: `Simd`), the sub-voxel surface test as a leaf
 //! filter (`surface`, float, on the exact walk's candidate leaves), a float
 //! parametric traversal as the classic baseline, and an exact brute-force
 //! reference for tests (feature `reference`).
@@ -18,7 +20,9 @@
 //!
 //! What this crate must never do: allocate per ray, fail while tracing (bad
 //! data is rejected when a tree is loaded, bad rays when they are made),
-//! shade, or know about pixels or threads.
+//! shade, know about pixels or threads, or use `unsafe` outside the packet
+//! kernel's SIMD module (`integer::simd`, private), where each block is an
+//! intrinsic behind its path's CPU check.
 // `unsafe` is denied everywhere but the packet kernel's SIMD module
 // (`integer::simd`), which allows it for its intrinsics.
 #![deny(unsafe_code)]

@@ -16,11 +16,9 @@
 //! two table loads, two products, four sign tests). Tried and measured:
 //! - the parent of leaves handled without recursion: -0.2 %, reverted;
 //! - an explicit stack instead of recursion: slower (see [`walk`]);
-//! - packets of eight primary rays sharing node loads and the child loop
-//!   (`packet.rs`): -6 % on the frame, full tracing's form until the top
-//!   grid below; 8x1 and 2x4
-//!   pixels per packet instead of 4x2: the same time within the noise
-//!   (+-0.5 %);
+//! - packets of eight primary rays sharing node loads and the child loop,
+//!   in scalar code: -6 % on the frame (since replaced by the SIMD packet
+//!   kernel, `packet.rs`, which does each lane's arithmetic side by side);
 //! - the whole build for `x86-64-v3` (AVX2, BMI, popcnt) instead of the
 //!   baseline: full tracing 0.512 -> 0.520 s, exact 0.345 -> 0.340 s, no
 //!   gain worth giving up the baseline for;
