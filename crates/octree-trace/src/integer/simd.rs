@@ -11,8 +11,10 @@
 //!
 //! Why `core::arch` and not a SIMD crate: the kernel needs 64-bit lanes
 //! with a signed 32x32 -> 64 product, 64-bit arithmetic shifts, byte
-//! gathers and a byte pack, which map one to one onto intrinsics; the two
-//! backends are ~150 lines, each intrinsic call behind the CPU check.
+//! gathers (AVX2) or byte permutes (AVX-512 VBMI), a byte pack and a
+//! prefetch, which map one to one onto intrinsics; each backend is one
+//! `impl Wide` of a few dozen one-line methods, every intrinsic call behind
+//! its path's CPU check.
 //!
 //! Soundness rests on one rule, local to this module: a value of [`Avx2`]
 //! or [`Avx512`] exists only inside the `#[target_feature]` function of its
