@@ -7,7 +7,7 @@
 //! (`trace`: the traversal alone, the rays made first, on `OCTANT_SIMD`'s path;
 //! `rays`: only the pixel rays, made and not traced, timed alone;
 //! `effective`: only the effective-ray count)
-//! (`BLOCK=n` for the exact schedule with `n x n` blocks instead of
+//! (`SURFACE=1` for hits on the tree's surface planes; `BLOCK=n` for the exact schedule with `n x n` blocks instead of
 //! `EXACT_BLOCK`; `CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
 //! iso512's).
 
@@ -44,6 +44,7 @@ fn main() {
     let s: &dyn Schedule = if which == "exact" { &exact } else { &full };
     let o = RenderOptions {
         threads: env_or("THREADS", 1),
+        surface: env_or("SURFACE", 0) != 0,
         ..Default::default()
     };
     if which == "effective" {

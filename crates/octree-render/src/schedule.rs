@@ -24,7 +24,7 @@
 use octree_core::{CellBox, NodeKind};
 use octree_core::{Frame, ROOT_EDGE, Tree};
 use octree_trace::surface::Refine;
-use octree_trace::{Hit, IndexRay, LeafFilter, PACKET_LANES, Resume, Simd, Stats, TopGrid, WorldRay};
+use octree_trace::{Hit, IndexRay, LeafFilter, Resume, Simd, Stats, TopGrid, WorldRay};
 
 use crate::camera::Camera;
 use crate::math::slab_entry;
@@ -414,54 +414,51 @@ impl<'a> FrameContext<'a> {
         self.simd
     }
 
-    /// [`FrameContext::trace_into`] of up to [`PACKET_LANES`] results at
-    /// once, through the packet kernel on [`FrameContext::simd`]: the same
-    /// hits (refined alike) as one at a time, each ray's counters those of
-    /// its single walk from the root.
-    pub fn trace_packet_into(&self, res: &mut [PixelResult]) {
-        assert!(res.len() <= PACKET_LANES, "at most {PACKET_LANES} rays a packet");
-        for r in res.iter_mut() {
+    /// [`FrameContext::trace_into`] of every result of `res` through the
+    /// packet kernel on [`FrameContext::simd`]: the same hits (refined
+    /// alike) as one at a time, each ray's counters those of its single walk
+    /// from the root. Consecutive rays form the packets (the path's lanes at
+    /// a time), so `res` should hold neighbouring pixels together; `buf`
+    /// holds the kernel's inputs and outputs between calls.
+    pub fn trace_packets_into(&self, res: &mut [PixelResult], buf: &mut PacketBuffers<'a>) {
+        buf.rays.clear();
+        buf.which.clear();
+        for (i, r) in res.iter_mut().enumerate() {
             r.hit = None;
-        }
-        let Some(any) = res.iter().find_map(|r| r.ray.index) else {
-            return;
-        };
-        let mut rays = [any; PACKET_LANES];
-        let mut which = [0usize; PACKET_LANES];
-        let mut n = 0;
-        for (i, r) in res.iter().enumerate() {
             if let Some(ray) = r.ray.index {
-                rays[n] = ray;
-                which[n] = i;
-                n += 1;
+                buf.rays.push(ray);
+                buf.which.push(i);
             }
         }
-        let mut hits = [None; PACKET_LANES];
-        let mut stats = [Stats::default(); PACKET_LANES];
+        let n = buf.rays.len();
+        buf.hits.clear();
+        buf.hits.resize(n, None);
+        buf.stats.clear();
+        buf.stats.resize(n, Stats::default());
         if self.surface {
-            let mut filters: [LaneRefine<'a>; PACKET_LANES] =
-                std::array::from_fn(|k| LaneRefine(if k < n { self.refine(&rays[k]) } else { None }));
+            buf.filters.clear();
+            buf.filters.extend(buf.rays.iter().map(|r| LaneRefine(self.refine(r))));
             octree_trace::trace_packet_with_on(
                 self.simd,
                 self.tree,
-                &rays[..n],
-                &mut filters[..n],
-                &mut hits[..n],
-                &mut stats[..n],
+                &buf.rays,
+                &mut buf.filters,
+                &mut buf.hits,
+                &mut buf.stats,
             );
-            for k in 0..n {
-                if let (Some(h), Some(r)) = (hits[k], &filters[k].0) {
-                    hits[k] = Some(r.apply(h));
+            for (h, f) in buf.hits.iter_mut().zip(&buf.filters) {
+                if let (Some(hit), Some(r)) = (*h, &f.0) {
+                    *h = Some(r.apply(hit));
                 }
             }
         } else {
-            octree_trace::trace_packet_on(self.simd, self.tree, &rays[..n], &mut hits[..n], &mut stats[..n]);
+            octree_trace::trace_packet_on(self.simd, self.tree, &buf.rays, &mut buf.hits, &mut buf.stats);
         }
         for k in 0..n {
-            let r = &mut res[which[k]];
-            r.hit = hits[k];
-            r.stats.nodes_visited += stats[k].nodes_visited;
-            r.stats.leaves_tested += stats[k].leaves_tested;
+            let r = &mut res[buf.which[k]];
+            r.hit = buf.hits[k];
+            r.stats.nodes_visited += buf.stats[k].nodes_visited;
+            r.stats.leaves_tested += buf.stats[k].leaves_tested;
         }
     }
 
@@ -649,6 +646,17 @@ fn meets_cube(o: [f64; 3], d: [f64; 3]) -> bool {
 /// there is none.
 struct LaneRefine<'a>(Option<Refine<'a>>);
 
+/// What [`FrameContext::trace_packets_into`] hands the packet kernel, kept
+/// between calls so that a tile allocates it once.
+#[derive(Default)]
+pub struct PacketBuffers<'a> {
+    rays: Vec<IndexRay>,
+    which: Vec<usize>,
+    hits: Vec<Option<Hit>>,
+    stats: Vec<Stats>,
+    filters: Vec<LaneRefine<'a>>,
+}
+
 impl LeafFilter for LaneRefine<'_> {
     #[inline]
     fn accept(&mut self, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
@@ -760,30 +768,30 @@ impl Schedule for FullSchedule {
 }
 
 /// Full tracing of the pixels `x0..x1` x `y0..y1` of a tile through the
-/// packet kernel ([`FrameContext::trace_packet_into`]), in packets of
-/// `PACKET_W x (lanes / PACKET_W)` pixels (fewer at the edges), each pixel
-/// put as traced.
+/// packet kernel ([`FrameContext::trace_packets_into`]), in packets of
+/// `PACKET_W x (lanes / PACKET_W)` pixels (fewer at the edges), one band of
+/// packets per call of the kernel (a call a packet cost the kernel's stack
+/// set-up, 8 KB, every 16 rays), each pixel put as traced.
 pub(crate) fn trace_in_packets(ctx: &FrameContext<'_>, rays: &TileRays<'_>, area: [u32; 4], out: &mut TileOut) {
     let [x0, y0, x1, y1] = area;
     let (pw, ph) = (PACKET_W, (ctx.simd().lanes() / PACKET_W as usize) as u32);
+    let mut at = Vec::with_capacity(((x1.saturating_sub(x0)) * ph) as usize);
+    let mut res = Vec::with_capacity(at.capacity());
+    let mut buf = PacketBuffers::default();
     for by in (y0..y1).step_by(ph as usize) {
+        at.clear();
+        res.clear();
         for bx in (x0..x1).step_by(pw as usize) {
-            let mut at = [(bx, by); PACKET_LANES];
-            let mut n = 0;
             for py in by..(by + ph).min(y1) {
                 for px in bx..(bx + pw).min(x1) {
-                    at[n] = (px, py);
-                    n += 1;
+                    at.push((px, py));
+                    res.push(PixelResult::untraced(rays.pixel_ray(px, py)));
                 }
             }
-            let mut res = [PixelResult::untraced(rays.pixel_ray(bx, by)); PACKET_LANES];
-            for (r, &(px, py)) in res[1..n].iter_mut().zip(&at[1..]) {
-                *r = PixelResult::untraced(rays.pixel_ray(px, py));
-            }
-            ctx.trace_packet_into(&mut res[..n]);
-            for (r, &(px, py)) in res[..n].iter().zip(&at) {
-                out.put(ctx, px, py, r, Provenance::Traced);
-            }
+        }
+        ctx.trace_packets_into(&mut res, &mut buf);
+        for (r, &(px, py)) in res.iter().zip(&at) {
+            out.put(ctx, px, py, r, Provenance::Traced);
         }
     }
 }
