@@ -123,3 +123,79 @@ fn filtered_packets_equal_the_filtered_single_walk() {
         }
     }
 }
+
+/// Packets that start at a node (`trace_packet_from_on`) equal
+/// `trace_from` lane by lane (hit and counters) on every path: random trees
+/// to depth 14, each start a node on a ray's own branch at every depth of
+/// it, the packet that ray and its fifteen neighbours (some of which cannot
+/// cross the node's box); with a filter too.
+#[test]
+fn packets_from_a_node_equal_trace_from() {
+    use octree_trace::testing::packet_around;
+    use octree_trace::{Path, trace_packet_from_with_on, trace_path};
+    for depth in [2u8, 5, 9, 14] {
+        for (k, form) in [Form::Shell, Form::Volume].into_iter().enumerate() {
+            let seed = 9000 + 2 * depth as u64 + k as u64;
+            let tree = random_tree(seed, depth, 0.3, form);
+            let rays: Vec<IndexRay> = (0..120)
+                .map(|s| aimed_ray(seed * 13 + s, &tree))
+                .chain(hard_rays(depth).iter().step_by(17).copied())
+                .collect();
+            let mut starts = 0;
+            for (i, ray) in rays.iter().enumerate() {
+                let mut branch = Path::default();
+                if trace_path(&tree, ray, &mut branch, &mut Stats::default()).is_none() {
+                    continue;
+                }
+                let (lanes, _) = packet_around(ray, seed ^ i as u64);
+                for d in 0..branch.len as usize {
+                    starts += 1;
+                    let (node, cell) = (branch.nodes[d], branch.cells[d]);
+                    let mut want = Vec::new();
+                    let mut want_f = Vec::new();
+                    for lane in &lanes {
+                        let mut s = Stats::default();
+                        let h = octree_trace::trace_from(&tree, lane, &branch, d, &mut Path::default(), &mut s);
+                        want.push((h, s));
+                        let mut f = Reject::for_ray(i);
+                        let mut s = Stats::default();
+                        let h = octree_trace::trace_from_with(
+                            &tree,
+                            lane,
+                            &mut f,
+                            &branch,
+                            d,
+                            &mut Path::default(),
+                            &mut s,
+                        );
+                        want_f.push((h, s, f.asked));
+                    }
+                    for path in simd_paths() {
+                        let mut hits = vec![None; lanes.len()];
+                        let mut stats = vec![Stats::default(); lanes.len()];
+                        octree_trace::trace_packet_from_on(path, &tree, node, cell, &lanes, &mut hits, &mut stats);
+                        for l in 0..lanes.len() {
+                            assert_eq!(
+                                (hits[l], stats[l]),
+                                want[l],
+                                "{path:?} depth {depth} {form:?} ray {i} start {d} lane {l}"
+                            );
+                        }
+                        let mut filters: Vec<Reject> = (0..lanes.len()).map(|_| Reject::for_ray(i)).collect();
+                        let mut hits = vec![None; lanes.len()];
+                        let mut stats = vec![Stats::default(); lanes.len()];
+                        trace_packet_from_with_on(path, &tree, node, cell, &lanes, &mut filters, &mut hits, &mut stats);
+                        for l in 0..lanes.len() {
+                            assert_eq!(
+                                (hits[l], stats[l], filters[l].asked),
+                                want_f[l],
+                                "{path:?} filtered, depth {depth} {form:?} ray {i} start {d} lane {l}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(starts > 50, "depth {depth}: {starts} starts");
+        }
+    }
+}

@@ -40,7 +40,7 @@ use super::setup::{POPCOUNT, RANK_MIN, Setup, TAB_LEN, TRI_MASK};
 use super::simd::{self, Simd};
 use super::{BRANCH, E, LeafFilter, NO_CLIP, make_hit};
 use crate::ray::IndexRay;
-use crate::{Hit, Stats};
+use crate::{Hit, Path, Stats};
 
 /// The most rays one packet takes: 16 on the AVX-512 path, 8 on the others
 /// ([`Simd::lanes`]).
@@ -340,6 +340,14 @@ fn child<V: Wide>(s: &Segs<V>, h: u8) -> Segs<V> {
     }
 }
 
+/// Where a packet starts: a node and its box (the root's, or a fork node's
+/// for [`trace_packet_from_on`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Start {
+    node: u32,
+    cell: CellBox,
+}
+
 /// What the lanes do at a leaf: take it ([`Plain`]) or ask their own
 /// filters ([`Filters`]); a lane whose filter rejects the leaf goes on
 /// behind it, as the filtered single walk does.
@@ -351,6 +359,18 @@ pub(super) trait Lanes {
     fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool;
     /// The single walk for ray `i`, which the packet does not take.
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit>;
+    /// The same below `start`'s node only (`trace_from`'s walk).
+    fn alone_from(&mut self, i: usize, tree: &Tree, ray: &IndexRay, start: Start, stats: &mut Stats) -> Option<Hit>;
+}
+
+/// `trace_from`'s one-entry branch for `start` (the node and its box at
+/// depth 0 of the path: only the box and node are read).
+fn start_path(start: Start) -> Path {
+    let mut p = Path::default();
+    p.nodes[0] = start.node;
+    p.cells[0] = start.cell;
+    p.len = 1;
+    p
 }
 
 /// Every leaf met is the hit.
@@ -365,6 +385,9 @@ impl Lanes for Plain {
     fn alone(&mut self, _: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         super::trace(tree, ray, stats)
     }
+    fn alone_from(&mut self, _: usize, tree: &Tree, ray: &IndexRay, start: Start, stats: &mut Stats) -> Option<Hit> {
+        super::trace_from(tree, ray, &start_path(start), 0, &mut Path::default(), stats)
+    }
 }
 
 /// One [`LeafFilter`] per ray.
@@ -378,6 +401,17 @@ impl<F: LeafFilter> Lanes for Filters<'_, F> {
     }
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         super::trace_with(tree, ray, &mut self.0[i], stats)
+    }
+    fn alone_from(&mut self, i: usize, tree: &Tree, ray: &IndexRay, start: Start, stats: &mut Stats) -> Option<Hit> {
+        super::trace_from_with(
+            tree,
+            ray,
+            &mut self.0[i],
+            &start_path(start),
+            0,
+            &mut Path::default(),
+            stats,
+        )
     }
 }
 
@@ -399,7 +433,58 @@ pub fn trace_packet(tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], st
 /// If this CPU lacks `simd` ([`Simd::available`]), or `hits` or `stats`
 /// differ from `rays` in length.
 pub fn trace_packet_on(simd: Simd, tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
-    simd::packets(simd, tree, rays, &mut Plain, hits, stats);
+    simd::packets(simd, tree, rays, &mut Plain, hits, stats, None);
+}
+
+/// [`super::trace_from`] of each ray below one node: the hit of `rays[i]`
+/// inside the subtree of `node` (whose box is `cell`), or `None`, with the
+/// counters `trace_from` adds, through the packet kernel on `simd` (the
+/// exact schedule's packets that start at a node every lane's certificate
+/// proves empty in front of).
+///
+/// # Panics
+/// If this CPU lacks `simd`, `node` is out of range, or `hits` or `stats`
+/// differ from `rays` in length.
+pub fn trace_packet_from_on(
+    simd: Simd,
+    tree: &Tree,
+    node: u32,
+    cell: CellBox,
+    rays: &[IndexRay],
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
+    assert!((node as usize) < tree.nodes().len(), "the start is a node of the tree");
+    simd::packets(simd, tree, rays, &mut Plain, hits, stats, Some(Start { node, cell }));
+}
+
+/// As [`trace_packet_from_on`], each ray's hit being the first leaf its own
+/// filter accepts ([`super::trace_from_with`]'s).
+///
+/// # Panics
+/// As [`trace_packet_from_on`], or if `filters` differs from `rays` in length.
+#[allow(clippy::too_many_arguments)] // The query's whole state; the kernel's entry.
+pub fn trace_packet_from_with_on<F: LeafFilter>(
+    simd: Simd,
+    tree: &Tree,
+    node: u32,
+    cell: CellBox,
+    rays: &[IndexRay],
+    filters: &mut [F],
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
+    assert!((node as usize) < tree.nodes().len(), "the start is a node of the tree");
+    assert_eq!(filters.len(), rays.len(), "one filter per ray");
+    simd::packets(
+        simd,
+        tree,
+        rays,
+        &mut Filters(filters),
+        hits,
+        stats,
+        Some(Start { node, cell }),
+    );
 }
 
 /// As [`trace_packet`], each ray's hit being the first leaf its own filter
@@ -431,7 +516,7 @@ pub fn trace_packet_with_on<F: LeafFilter>(
     stats: &mut [Stats],
 ) {
     assert_eq!(filters.len(), rays.len(), "one filter per ray");
-    simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats);
+    simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats, None);
 }
 
 /// One level of a packet's walk: the node (its index), the lanes' rays in
@@ -468,17 +553,28 @@ pub(super) fn packets<V: Wide, L: Lanes>(
     lanes: &mut L,
     hits: &mut [Option<Hit>],
     stats: &mut [Stats],
+    start: Option<Start>,
 ) {
     assert!(
         hits.len() == rays.len() && stats.len() == rays.len(),
         "one hit and one counter per ray"
     );
-    let Child::Node(root) = tree.root_child() else {
-        for (i, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
-            *h = lanes.alone(i, tree, r, s);
+    let start = match start {
+        Some(s) => s,
+        None => {
+            let Child::Node(root) = tree.root_child() else {
+                for (i, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
+                    *h = lanes.alone(i, tree, r, s);
+                }
+                return;
+            };
+            Start {
+                node: root,
+                cell: CellBox::ROOT,
+            }
         }
-        return;
     };
+    let root = start.node;
     let zero = Segs {
         au: V::splat(0),
         av: V::splat(0),
@@ -498,7 +594,7 @@ pub(super) fn packets<V: Wide, L: Lanes>(
         .zip(stats.chunks_mut(V::LANES))
         .enumerate()
     {
-        chunk::<V, L>(tree, root, c * V::LANES, rays, lanes, hits, stats, &mut stack);
+        chunk::<V, L>(tree, start, c * V::LANES, rays, lanes, hits, stats, &mut stack);
     }
 }
 
@@ -508,7 +604,7 @@ pub(super) fn packets<V: Wide, L: Lanes>(
 #[inline(always)]
 fn chunk<V: Wide, L: Lanes>(
     tree: &Tree,
-    root: u32,
+    start: Start,
     base: usize,
     rays: &[IndexRay],
     lanes: &mut L,
@@ -524,9 +620,21 @@ fn chunk<V: Wide, L: Lanes>(
             continue;
         }
         let setup = Setup::new(ray);
-        let seg = setup.root_seg(ray);
+        let seg = if start.cell == CellBox::ROOT {
+            setup.root_seg(ray)
+        } else {
+            // A ray that cannot cross the start's box hits nothing in it.
+            match setup.seg_for(ray, start.cell) {
+                Some(seg) => seg,
+                None => continue,
+            }
+        };
         if seg.wo != NO_CLIP {
-            hits[l] = lanes.alone(base + l, tree, ray, &mut stats[l]);
+            hits[l] = if start.cell == CellBox::ROOT {
+                lanes.alone(base + l, tree, ray, &mut stats[l])
+            } else {
+                lanes.alone_from(base + l, tree, ray, start, &mut stats[l])
+            };
             continue;
         }
         pts[0][l] = seg.seg.a[0];
@@ -561,7 +669,7 @@ fn chunk<V: Wide, L: Lanes>(
             bu: V::from_lanes(&pts[2]),
             bv: V::from_lanes(&pts[3]),
         };
-        let (hit, visited) = walk::<V, L>(tree.nodes(), setup, base, lanes, root, segs, group, &mut out, stack);
+        let (hit, visited) = walk::<V, L>(tree.nodes(), setup, base, lanes, start, segs, group, &mut out, stack);
         let visited = visited.lanes();
         let mut m = group;
         while m != 0 {
@@ -570,7 +678,7 @@ fn chunk<V: Wide, L: Lanes>(
             stats[l].nodes_visited += visited[l] as u64;
             if hit & (1 << l) != 0 {
                 stats[l].leaves_tested += 1;
-                let mut cell = CellBox::ROOT;
+                let mut cell = start.cell;
                 for &c in &out.kids[l][..out.len[l] as usize] {
                     cell = cell.child(c);
                 }
@@ -590,7 +698,7 @@ fn walk<V: Wide, L: Lanes>(
     setup: &Setup,
     base: usize,
     lanes: &mut L,
-    root: u32,
+    start: Start,
     segs: Segs<V>,
     group: Mask,
     out: &mut Out,
@@ -598,6 +706,7 @@ fn walk<V: Wide, L: Lanes>(
 ) -> (Mask, V) {
     // The root's state, then its visit (as `trace`: a ray that crosses no
     // child of the root visits nothing).
+    let root = start.node;
     let mut n = nodes[root as usize];
     let st = state(setup, &segs).low_bytes() & spread(group);
     let crossing = lanes_of_any(st);
@@ -608,7 +717,7 @@ fn walk<V: Wide, L: Lanes>(
         live,
         node: root,
         order: setup.to_local[union(live) as usize],
-        cell: CellBox::ROOT,
+        cell: start.cell,
     };
     // The child taken at each depth of the current branch.
     let mut path = [0u8; BRANCH];

@@ -27,7 +27,7 @@ use std::sync::OnceLock;
 
 use octree_core::Tree;
 
-use super::packet::{Lanes, Portable, Wide, packets as kernel};
+use super::packet::{Lanes, Portable, Start, Wide, packets as kernel};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -147,16 +147,17 @@ pub(super) fn packets<L: Lanes>(
     lanes: &mut L,
     hits: &mut [Option<Hit>],
     stats: &mut [Stats],
+    start: Option<Start>,
 ) {
     assert!(simd.available(), "this CPU lacks the {} path", simd.name());
     match simd {
-        Simd::Scalar => kernel::<Portable, L>(tree, rays, lanes, hits, stats),
+        Simd::Scalar => kernel::<Portable, L>(tree, rays, lanes, hits, stats, start),
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has AVX2 (checked above); `x86::avx2` needs no more.
-        Simd::Avx2 => unsafe { x86::avx2(tree, rays, lanes, hits, stats) },
+        Simd::Avx2 => unsafe { x86::avx2(tree, rays, lanes, hits, stats, start) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has AVX-512 F, DQ, BW, VL and VBMI (checked above).
-        Simd::Avx512 => unsafe { x86::avx512(tree, rays, lanes, hits, stats) },
+        Simd::Avx512 => unsafe { x86::avx512(tree, rays, lanes, hits, stats, start) },
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("only x86-64 has SIMD paths"),
     }
@@ -171,7 +172,7 @@ mod x86 {
     use super::super::E;
     use super::super::packet::{Bytes, Mask, PACKET_LANES};
     use super::super::setup::{Setup, TAB_LEN, TRI_MASK};
-    use super::{Lanes, Wide, kernel};
+    use super::{Lanes, Start, Wide, kernel};
     use crate::ray::IndexRay;
     use crate::{Hit, Stats};
 
@@ -186,8 +187,9 @@ mod x86 {
         lanes: &mut L,
         hits: &mut [Option<Hit>],
         stats: &mut [Stats],
+        start: Option<Start>,
     ) {
-        kernel::<Avx2, L>(tree, rays, lanes, hits, stats);
+        kernel::<Avx2, L>(tree, rays, lanes, hits, stats, start);
     }
 
     /// The kernel with AVX-512.
@@ -201,8 +203,9 @@ mod x86 {
         lanes: &mut L,
         hits: &mut [Option<Hit>],
         stats: &mut [Stats],
+        start: Option<Start>,
     ) {
-        kernel::<Avx512, L>(tree, rays, lanes, hits, stats);
+        kernel::<Avx512, L>(tree, rays, lanes, hits, stats, start);
     }
 
     /// Prefetch the two cache lines that hold `nodes[k..k + 8]` (eight
