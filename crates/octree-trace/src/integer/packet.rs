@@ -32,7 +32,10 @@
 //!
 //! Rays that the kernel does not take (a start inside the cube, a set-up
 //! other than the packet's, a root that is not a node) are traced alone
-//! with [`super::trace`]: the same answer.
+//! with [`super::trace`] (below a start node: [`super::trace_from`]): the
+//! same answer. A packet starts at the root or at any node
+//! ([`trace_packet_from_on`], each lane's ray taken in the node's frame by
+//! `Setup::seg_for`).
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
