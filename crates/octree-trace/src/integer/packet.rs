@@ -691,9 +691,9 @@ fn chunk<V: Wide, L: Lanes>(
     }
 }
 
-/// The walk of the lanes `group` (rays `segs` in the root's frame) from the
-/// root `root`: depth-first, front to back, one explicit stack for the
-/// packet. Returns the lanes that hit and every lane's node count.
+/// The walk of the lanes `group` (rays `segs` in the start box's frame)
+/// below the start node: depth-first, front to back, one explicit stack for
+/// the packet. Returns the lanes that hit and every lane's node count.
 #[allow(clippy::too_many_arguments)] // Private; the arguments are the packet's whole state.
 #[inline(always)]
 fn walk<V: Wide, L: Lanes>(
