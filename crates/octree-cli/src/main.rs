@@ -53,7 +53,10 @@ enum Command {
         (looked up in the current directory, then next to the source tree, else the copy built into \
         the binary).\n\n\
         Prints one summary line, or the full statistics with --stats (rays traced, restarts at a fork \
-        node, fallbacks, effective rays, nodes visited, seconds, microseconds per ray), or JSON with --json.")]
+        node, fallbacks, effective rays, nodes visited, seconds, microseconds per ray), or JSON with --json.\n\n\
+        Rays are traced by the packet kernel's widest path this CPU has (AVX-512: 16 rays at a time, AVX2: 8, \
+        else one at a time); every path gives the same image. OCTANT_SIMD=scalar|avx2|avx512 forces one; \
+        `octree info --cpu` lists them, --stats says which ran.")]
     Render(RenderArgs),
     /// Build a scene file into an .oct tree.
     #[command(
