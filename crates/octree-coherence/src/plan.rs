@@ -75,7 +75,8 @@ fn bisect(a: usize, b: usize, stride: usize, offset: usize, out: &mut Vec<Step>)
 /// the row gap), then the rest of that row by bisection within the row;
 /// rows between a base row and a middle row from the samples directly above
 /// and below, recursively. With spacing 4 on a 5x5 block this is the order of
-/// SUMMARY.md with its two misprints corrected: 8 = (6,7), 11 = (1,6).
+/// the paper (`docs/PAPER.md`) with its two misprints corrected: 8 = (6,7),
+/// 11 = (1,6).
 ///
 /// # Panics
 /// If `spacing < 1`.
@@ -193,7 +194,8 @@ mod tests {
 
     #[test]
     fn area_is_the_papers_order_for_a_5x5_block() {
-        // SUMMARY.md numbers the 25 pixels of a block; (col, row) -> number.
+        // The paper numbers the 25 pixels of a block (docs/PAPER.md); (col,
+        // row) -> number.
         let at = |c: usize, r: usize| r * 5 + c;
         let p = area_plan(5, 5, 4);
         let pos = |i: usize| p.iter().position(|s| s.at == i).expect("planned");

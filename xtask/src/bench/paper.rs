@@ -1,5 +1,5 @@
-//! The paper's Table 1 (Athlon-1800, 1600x1200, one processor), from
-//! `shared/paper/SUMMARY.md`: seconds per frame for full tracing, linear,
+//! The paper's Table 1 (Athlon-1800, 1600x1200, one processor), as
+//! `docs/PAPER.md` gives it: seconds per frame for full tracing, linear,
 //! area, area + colour and the direct renderer, keyed by our row names.
 //! Microseconds per ray are seconds over the paper's effective rays (the
 //! paper's own per-ray figures are exactly that, to rounding).
