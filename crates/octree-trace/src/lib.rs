@@ -41,8 +41,8 @@ pub mod testing;
 pub use hit::{Hit, Path, Stats};
 pub use integer::{BoxRay, LeafFilter, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
 pub use integer::{
-    GRID_MAX_DEPTH, PACKET_LANES, Simd, TopGrid, trace_grid, trace_grid_with, trace_packet, trace_packet_from_on,
-    trace_packet_from_with_on, trace_packet_on, trace_packet_with, trace_packet_with_on,
+    GRID_MAX_DEPTH, PACKET_LANES, Simd, TopGrid, trace_grid, trace_grid_with, trace_packet, trace_packet_on,
+    trace_packet_with, trace_packet_with_on,
 };
 pub use integer::{Resume, trace_from_with, trace_path_with, trace_resume, trace_resume_with, trace_with};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

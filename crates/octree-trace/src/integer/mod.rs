@@ -120,10 +120,7 @@ pub(crate) use entry::entry_t;
 use entry::make_hit;
 pub use grid::{GRID_MAX_DEPTH, TopGrid, trace_grid, trace_grid_with};
 pub use lod::{Lod, LodHit, LodTarget, trace_lod};
-pub use packet::{
-    PACKET_LANES, trace_packet, trace_packet_from_on, trace_packet_from_with_on, trace_packet_on, trace_packet_with,
-    trace_packet_with_on,
-};
+pub use packet::{PACKET_LANES, trace_packet, trace_packet_on, trace_packet_with, trace_packet_with_on};
 use seg::{ClipSeg, parent_seg};
 use setup::Setup;
 pub use simd::Simd;

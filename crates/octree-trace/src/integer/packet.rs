@@ -1,6 +1,6 @@
-//! The packet kernel: up to eight rays of one set-up walked down the tree
-//! together, each lane's integer arithmetic done side by side in SIMD
-//! registers (`simd.rs` holds the AVX2 and AVX-512 forms of [`Wide`]; the
+//! The packet kernel: up to [`PACKET_LANES`] rays of one set-up (the path's
+//! [`Simd::lanes`]) walked down the tree together, each lane's integer
+//! arithmetic done side by side in SIMD registers (`simd.rs` holds the AVX2 and AVX-512 forms of [`Wide`]; the
 //! portable form here is the same arithmetic one lane after another).
 //!
 //! Each lane is the plain walk's ray: its points, state bytes and child
@@ -19,9 +19,9 @@
 //! one agree), and a lane that has hit takes no part in later children.
 //!
 //! # Lanes
-//! The lanes' crossed non-empty children travel as one `u64`, lane `l` in
-//! byte `l`: the lanes crossing child `c` are bit `c` of every byte,
-//! gathered by one multiplication ([`lanes_of`]). A lane's vector entries
+//! The lanes' crossed non-empty children travel as one `u128` (`Bytes`),
+//! lane `l` in byte `l`: the lanes crossing child `c` are bit `c` of every
+//! byte, gathered by a multiplication per eight lanes ([`lanes_of`]). A lane's vector entries
 //! are computed for every child the packet visits, crossed by that lane or
 //! not; only the lanes crossing it keep the result, and for those the values
 //! lie within the bounds the single walk's arithmetic relies on (`state.rs`),
@@ -32,10 +32,7 @@
 //!
 //! Rays that the kernel does not take (a start inside the cube, a set-up
 //! other than the packet's, a root that is not a node) are traced alone
-//! with [`super::trace`] (below a start node: [`super::trace_from`]): the
-//! same answer. A packet starts at the root or at any node
-//! ([`trace_packet_from_on`], each lane's ray taken in the node's frame by
-//! `Setup::seg_for`).
+//! with [`super::trace`]: the same answer.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
@@ -43,7 +40,7 @@ use super::setup::{POPCOUNT, RANK_MIN, Setup, TAB_LEN, TRI_MASK};
 use super::simd::{self, Simd};
 use super::{BRANCH, E, LeafFilter, NO_CLIP, make_hit};
 use crate::ray::IndexRay;
-use crate::{Hit, Path, Stats};
+use crate::{Hit, Stats};
 
 /// The most rays one packet takes: 16 on the AVX-512 path, 8 on the others
 /// ([`Simd::lanes`]).
@@ -280,7 +277,7 @@ pub(super) fn rank<V: Wide>(x: V) -> V {
 
 /// The [`super::setup::tri`] index of every lane's triple.
 #[inline(always)]
-pub(super) fn tri<V: Wide>(x0: V, xm: V, x1: V) -> V {
+fn tri<V: Wide>(x0: V, xm: V, x1: V) -> V {
     rank(x0)
         .mul32(V::splat(42))
         .add(rank(xm).mul32(V::splat(6)))
@@ -343,14 +340,6 @@ fn child<V: Wide>(s: &Segs<V>, h: u8) -> Segs<V> {
     }
 }
 
-/// Where a packet starts: a node and its box (the root's, or a fork node's
-/// for [`trace_packet_from_on`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) struct Start {
-    node: u32,
-    cell: CellBox,
-}
-
 /// What the lanes do at a leaf: take it ([`Plain`]) or ask their own
 /// filters ([`Filters`]); a lane whose filter rejects the leaf goes on
 /// behind it, as the filtered single walk does.
@@ -362,18 +351,6 @@ pub(super) trait Lanes {
     fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool;
     /// The single walk for ray `i`, which the packet does not take.
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit>;
-    /// The same below `start`'s node only (`trace_from`'s walk).
-    fn alone_from(&mut self, i: usize, tree: &Tree, ray: &IndexRay, start: Start, stats: &mut Stats) -> Option<Hit>;
-}
-
-/// `trace_from`'s one-entry branch for `start` (the node and its box at
-/// depth 0 of the path: only the box and node are read).
-fn start_path(start: Start) -> Path {
-    let mut p = Path::default();
-    p.nodes[0] = start.node;
-    p.cells[0] = start.cell;
-    p.len = 1;
-    p
 }
 
 /// Every leaf met is the hit.
@@ -387,9 +364,6 @@ impl Lanes for Plain {
     }
     fn alone(&mut self, _: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         super::trace(tree, ray, stats)
-    }
-    fn alone_from(&mut self, _: usize, tree: &Tree, ray: &IndexRay, start: Start, stats: &mut Stats) -> Option<Hit> {
-        super::trace_from(tree, ray, &start_path(start), 0, &mut Path::default(), stats)
     }
 }
 
@@ -405,22 +379,12 @@ impl<F: LeafFilter> Lanes for Filters<'_, F> {
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         super::trace_with(tree, ray, &mut self.0[i], stats)
     }
-    fn alone_from(&mut self, i: usize, tree: &Tree, ray: &IndexRay, start: Start, stats: &mut Stats) -> Option<Hit> {
-        super::trace_from_with(
-            tree,
-            ray,
-            &mut self.0[i],
-            &start_path(start),
-            0,
-            &mut Path::default(),
-            stats,
-        )
-    }
 }
 
 /// First hits of `rays`, each equal to [`super::trace`]'s for that ray (hit,
 /// cell, `t`), with each ray's counters added to `stats` as `trace` adds
-/// them. Rays are taken eight at a time; those that share a set-up (main
+/// them. Rays are taken the path's lanes at a time (16 on AVX-512, else 8:
+/// [`Simd::lanes`]); those of a chunk that share a set-up (main
 /// axis and mirroring) and start outside the cube walk together. The
 /// kernel runs on the process's [`Simd`] path ([`Simd::active`]).
 ///
@@ -436,58 +400,7 @@ pub fn trace_packet(tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], st
 /// If this CPU lacks `simd` ([`Simd::available`]), or `hits` or `stats`
 /// differ from `rays` in length.
 pub fn trace_packet_on(simd: Simd, tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
-    simd::packets(simd, tree, rays, &mut Plain, hits, stats, None);
-}
-
-/// [`super::trace_from`] of each ray below one node: the hit of `rays[i]`
-/// inside the subtree of `node` (whose box is `cell`), or `None`, with the
-/// counters `trace_from` adds, through the packet kernel on `simd` (the
-/// exact schedule's packets that start at a node every lane's certificate
-/// proves empty in front of).
-///
-/// # Panics
-/// If this CPU lacks `simd`, `node` is out of range, or `hits` or `stats`
-/// differ from `rays` in length.
-pub fn trace_packet_from_on(
-    simd: Simd,
-    tree: &Tree,
-    node: u32,
-    cell: CellBox,
-    rays: &[IndexRay],
-    hits: &mut [Option<Hit>],
-    stats: &mut [Stats],
-) {
-    assert!((node as usize) < tree.nodes().len(), "the start is a node of the tree");
-    simd::packets(simd, tree, rays, &mut Plain, hits, stats, Some(Start { node, cell }));
-}
-
-/// As [`trace_packet_from_on`], each ray's hit being the first leaf its own
-/// filter accepts ([`super::trace_from_with`]'s).
-///
-/// # Panics
-/// As [`trace_packet_from_on`], or if `filters` differs from `rays` in length.
-#[allow(clippy::too_many_arguments)] // The query's whole state; the kernel's entry.
-pub fn trace_packet_from_with_on<F: LeafFilter>(
-    simd: Simd,
-    tree: &Tree,
-    node: u32,
-    cell: CellBox,
-    rays: &[IndexRay],
-    filters: &mut [F],
-    hits: &mut [Option<Hit>],
-    stats: &mut [Stats],
-) {
-    assert!((node as usize) < tree.nodes().len(), "the start is a node of the tree");
-    assert_eq!(filters.len(), rays.len(), "one filter per ray");
-    simd::packets(
-        simd,
-        tree,
-        rays,
-        &mut Filters(filters),
-        hits,
-        stats,
-        Some(Start { node, cell }),
-    );
+    simd::packets(simd, tree, rays, &mut Plain, hits, stats);
 }
 
 /// As [`trace_packet`], each ray's hit being the first leaf its own filter
@@ -519,7 +432,7 @@ pub fn trace_packet_with_on<F: LeafFilter>(
     stats: &mut [Stats],
 ) {
     assert_eq!(filters.len(), rays.len(), "one filter per ray");
-    simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats, None);
+    simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats);
 }
 
 /// One level of a packet's walk: the node (its index), the lanes' rays in
@@ -536,8 +449,8 @@ struct Level<V> {
     cell: CellBox,
 }
 
-/// The packet's results: per lane its node count and, on a hit, the leaf
-/// and the child taken at each depth.
+/// The packet's results: per lane, on a hit, the leaf and the child taken at
+/// each depth.
 struct Out {
     kids: [[u8; BRANCH]; PACKET_LANES],
     len: [u8; PACKET_LANES],
@@ -545,7 +458,7 @@ struct Out {
     kind: [NodeKind; PACKET_LANES],
 }
 
-/// The rays in chunks of eight with `lanes`' leaf rule (its hooks take the
+/// The rays in chunks of `V::LANES` with `lanes`' leaf rule (its hooks take the
 /// ray's index in `rays`), on the [`Wide`] form `V`. Inlined into each
 /// backend's entry so that its vector operations compile with the
 /// backend's instructions.
@@ -556,28 +469,17 @@ pub(super) fn packets<V: Wide, L: Lanes>(
     lanes: &mut L,
     hits: &mut [Option<Hit>],
     stats: &mut [Stats],
-    start: Option<Start>,
 ) {
     assert!(
         hits.len() == rays.len() && stats.len() == rays.len(),
         "one hit and one counter per ray"
     );
-    let start = match start {
-        Some(s) => s,
-        None => {
-            let Child::Node(root) = tree.root_child() else {
-                for (i, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
-                    *h = lanes.alone(i, tree, r, s);
-                }
-                return;
-            };
-            Start {
-                node: root,
-                cell: CellBox::ROOT,
-            }
+    let Child::Node(root) = tree.root_child() else {
+        for (i, ((r, h), s)) in rays.iter().zip(hits.iter_mut()).zip(stats.iter_mut()).enumerate() {
+            *h = lanes.alone(i, tree, r, s);
         }
+        return;
     };
-    let root = start.node;
     let zero = Segs {
         au: V::splat(0),
         av: V::splat(0),
@@ -597,7 +499,7 @@ pub(super) fn packets<V: Wide, L: Lanes>(
         .zip(stats.chunks_mut(V::LANES))
         .enumerate()
     {
-        chunk::<V, L>(tree, start, c * V::LANES, rays, lanes, hits, stats, &mut stack);
+        chunk::<V, L>(tree, root, c * V::LANES, rays, lanes, hits, stats, &mut stack);
     }
 }
 
@@ -607,7 +509,7 @@ pub(super) fn packets<V: Wide, L: Lanes>(
 #[inline(always)]
 fn chunk<V: Wide, L: Lanes>(
     tree: &Tree,
-    start: Start,
+    root: u32,
     base: usize,
     rays: &[IndexRay],
     lanes: &mut L,
@@ -623,21 +525,9 @@ fn chunk<V: Wide, L: Lanes>(
             continue;
         }
         let setup = Setup::new(ray);
-        let seg = if start.cell == CellBox::ROOT {
-            setup.root_seg(ray)
-        } else {
-            // A ray that cannot cross the start's box hits nothing in it.
-            match setup.seg_for(ray, start.cell) {
-                Some(seg) => seg,
-                None => continue,
-            }
-        };
+        let seg = setup.root_seg(ray);
         if seg.wo != NO_CLIP {
-            hits[l] = if start.cell == CellBox::ROOT {
-                lanes.alone(base + l, tree, ray, &mut stats[l])
-            } else {
-                lanes.alone_from(base + l, tree, ray, start, &mut stats[l])
-            };
+            hits[l] = lanes.alone(base + l, tree, ray, &mut stats[l]);
             continue;
         }
         pts[0][l] = seg.seg.a[0];
@@ -672,7 +562,7 @@ fn chunk<V: Wide, L: Lanes>(
             bu: V::from_lanes(&pts[2]),
             bv: V::from_lanes(&pts[3]),
         };
-        let (hit, visited) = walk::<V, L>(tree.nodes(), setup, base, lanes, start, segs, group, &mut out, stack);
+        let (hit, visited) = walk::<V, L>(tree.nodes(), setup, base, lanes, root, segs, group, &mut out, stack);
         let visited = visited.lanes();
         let mut m = group;
         while m != 0 {
@@ -681,7 +571,7 @@ fn chunk<V: Wide, L: Lanes>(
             stats[l].nodes_visited += visited[l] as u64;
             if hit & (1 << l) != 0 {
                 stats[l].leaves_tested += 1;
-                let mut cell = start.cell;
+                let mut cell = CellBox::ROOT;
                 for &c in &out.kids[l][..out.len[l] as usize] {
                     cell = cell.child(c);
                 }
@@ -691,9 +581,9 @@ fn chunk<V: Wide, L: Lanes>(
     }
 }
 
-/// The walk of the lanes `group` (rays `segs` in the start box's frame)
-/// below the start node: depth-first, front to back, one explicit stack for
-/// the packet. Returns the lanes that hit and every lane's node count.
+/// The walk of the lanes `group` (rays `segs` in the root's frame) from the
+/// root node `root`: depth-first, front to back, one explicit stack for the
+/// packet. Returns the lanes that hit and every lane's node count.
 #[allow(clippy::too_many_arguments)] // Private; the arguments are the packet's whole state.
 #[inline(always)]
 fn walk<V: Wide, L: Lanes>(
@@ -701,7 +591,7 @@ fn walk<V: Wide, L: Lanes>(
     setup: &Setup,
     base: usize,
     lanes: &mut L,
-    start: Start,
+    root: u32,
     segs: Segs<V>,
     group: Mask,
     out: &mut Out,
@@ -709,7 +599,6 @@ fn walk<V: Wide, L: Lanes>(
 ) -> (Mask, V) {
     // The root's state, then its visit (as `trace`: a ray that crosses no
     // child of the root visits nothing).
-    let root = start.node;
     let mut n = nodes[root as usize];
     let st = state(setup, &segs).low_bytes() & spread(group);
     let crossing = lanes_of_any(st);
@@ -720,7 +609,7 @@ fn walk<V: Wide, L: Lanes>(
         live,
         node: root,
         order: setup.to_local[union(live) as usize],
-        cell: start.cell,
+        cell: CellBox::ROOT,
     };
     // The child taken at each depth of the current branch.
     let mut path = [0u8; BRANCH];

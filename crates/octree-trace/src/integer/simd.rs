@@ -27,7 +27,7 @@ use std::sync::OnceLock;
 
 use octree_core::Tree;
 
-use super::packet::{Lanes, Portable, Start, Wide, packets as kernel};
+use super::packet::{Lanes, Portable, Wide, packets as kernel};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -147,17 +147,16 @@ pub(super) fn packets<L: Lanes>(
     lanes: &mut L,
     hits: &mut [Option<Hit>],
     stats: &mut [Stats],
-    start: Option<Start>,
 ) {
     assert!(simd.available(), "this CPU lacks the {} path", simd.name());
     match simd {
-        Simd::Scalar => kernel::<Portable, L>(tree, rays, lanes, hits, stats, start),
+        Simd::Scalar => kernel::<Portable, L>(tree, rays, lanes, hits, stats),
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has AVX2 (checked above); `x86::avx2` needs no more.
-        Simd::Avx2 => unsafe { x86::avx2(tree, rays, lanes, hits, stats, start) },
+        Simd::Avx2 => unsafe { x86::avx2(tree, rays, lanes, hits, stats) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU has AVX-512 F, DQ, BW, VL and VBMI (checked above).
-        Simd::Avx512 => unsafe { x86::avx512(tree, rays, lanes, hits, stats, start) },
+        Simd::Avx512 => unsafe { x86::avx512(tree, rays, lanes, hits, stats) },
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("only x86-64 has SIMD paths"),
     }
@@ -169,10 +168,9 @@ mod x86 {
 
     use octree_core::{Node, Tree};
 
-    use super::super::E;
-    use super::super::packet::{Bytes, Mask, PACKET_LANES};
+    use super::super::packet::{Bytes, Mask, PACKET_LANES, rank};
     use super::super::setup::{Setup, TAB_LEN, TRI_MASK};
-    use super::{Lanes, Start, Wide, kernel};
+    use super::{Lanes, Wide, kernel};
     use crate::ray::IndexRay;
     use crate::{Hit, Stats};
 
@@ -187,9 +185,8 @@ mod x86 {
         lanes: &mut L,
         hits: &mut [Option<Hit>],
         stats: &mut [Stats],
-        start: Option<Start>,
     ) {
-        kernel::<Avx2, L>(tree, rays, lanes, hits, stats, start);
+        kernel::<Avx2, L>(tree, rays, lanes, hits, stats);
     }
 
     /// The kernel with AVX-512.
@@ -203,9 +200,8 @@ mod x86 {
         lanes: &mut L,
         hits: &mut [Option<Hit>],
         stats: &mut [Stats],
-        start: Option<Start>,
     ) {
-        kernel::<Avx512, L>(tree, rays, lanes, hits, stats, start);
+        kernel::<Avx512, L>(tree, rays, lanes, hits, stats);
     }
 
     /// Prefetch the two cache lines that hold `nodes[k..k + 8]` (eight
@@ -523,16 +519,12 @@ mod x86 {
             // (the other bytes, table[0], are dropped by `low_bytes`).
             // Inner functions, not closures, so that they are inlined.
             #[inline(always)]
-            fn cat(x: __m512i) -> __m512i {
-                // SAFETY: AVX-512 as in `z!`. `setup::rank` + 1, clamped to
-                // the categories 0..=6.
+            fn cat(rank: __m512i) -> __m512i {
+                // SAFETY: AVX-512 as in `z!`. A rank + 1, clamped to the
+                // categories 0..=6.
                 unsafe {
-                    let r = _mm512_add_epi64(
-                        _mm512_srai_epi64::<28>(x),
-                        _mm512_srai_epi64::<28>(_mm512_add_epi64(x, _mm512_set1_epi64(E - 1))),
-                    );
                     _mm512_min_epi64(
-                        _mm512_max_epi64(_mm512_add_epi64(r, _mm512_set1_epi64(1)), _mm512_setzero_si512()),
+                        _mm512_max_epi64(_mm512_add_epi64(rank, _mm512_set1_epi64(1)), _mm512_setzero_si512()),
                         _mm512_set1_epi64(6),
                     )
                 }
@@ -557,9 +549,16 @@ mod x86 {
                 // SAFETY: AVX-512 as in `z!`.
                 unsafe { _mm512_and_si512(half(u, &setup.split_u), half(v, &setup.split_v)) }
             }
+            // `setup::rank` of every point, both registers at once (called
+            // one by one: `array::map` is not inlined, and a call out of this
+            // path's entry loses its instructions).
+            let (ru, rv) = (
+                [rank(u[0]), rank(u[1]), rank(u[2])],
+                [rank(v[0]), rank(v[1]), rank(v[2])],
+            );
             Avx512(
-                both(u.map(|x| x.0), v.map(|x| x.0), setup),
-                both(u.map(|x| x.1), v.map(|x| x.1), setup),
+                both([ru[0].0, ru[1].0, ru[2].0], [rv[0].0, rv[1].0, rv[2].0], setup),
+                both([ru[0].1, ru[1].1, ru[2].1], [rv[0].1, rv[1].1, rv[2].1], setup),
             )
         }
     }
