@@ -13,10 +13,9 @@
 //!
 //! Where the packet kernel has a SIMD path (`octree_trace::Simd`), the
 //! blocks the cones do not prove empty are traced in packets from the root
-//! instead (full tracing's hits, so the same frame): resuming each ray alone
-//! was slower than a packet lane (iso512 at 1600x1200, one thread, AVX-512:
-//! 0.29 s resumed, 0.19 s in packets; the spheres scene of the peer
-//! benchmark 0.39 s and 0.29 s). The scalar path resumes as above.
+//! instead (full tracing's hits, so the same frame), because a resumed ray
+//! alone measured slower than a packet lane (`docs/COHERENCE.md`). The
+//! scalar path resumes as above.
 //!
 //! Not here: the paper's schedules (`coherent`), cones and clearances
 //! (`octree-coherence`).
@@ -24,7 +23,9 @@
 use octree_coherence::{Cone, Locator, clearance};
 use octree_trace::{Simd, Stats};
 
-use crate::schedule::{FrameContext, PixelResult, Provenance, Schedule, Tile, TileOut, trace_in_packets};
+use crate::schedule::{
+    FrameContext, PacketScratch, PixelResult, Provenance, Schedule, Tile, TileOut, trace_in_packets,
+};
 
 /// The exact schedule's default block side. Measured at 1600x1200, one
 /// thread (`octree render SCENE --schedule exact --spacing S`, fastest of
@@ -89,6 +90,7 @@ impl Schedule for ExactSchedule {
         let dirf = |x: f64, y: f64| frame.dir_to_integer(cam.direction(x, y));
         let mut loc = Locator::new(tree);
         let rays = ctx.tile_rays(tile);
+        let mut scratch = PacketScratch::default();
         let s = self.block;
         let (xe, ye) = (tile.x0 + tile.width, tile.y0 + tile.height);
         let margin = octree_coherence::beam::MARGIN;
@@ -127,9 +129,8 @@ impl Schedule for ExactSchedule {
                 }
                 if ctx.simd() != Simd::Scalar {
                     // The block's rays through the packet kernel: full
-                    // tracing's hits (measured faster than resuming each
-                    // ray alone: `FrameContext::simd`'s note).
-                    trace_in_packets(ctx, &rays, [bx, by, x1 + 1, y1 + 1], out);
+                    // tracing's hits (see the module doc).
+                    trace_in_packets(ctx, &rays, [bx, by, x1 + 1, y1 + 1], &mut scratch, out);
                     continue;
                 }
                 for py in by..=y1 {

@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use octree_core::Tree;
+use octree_trace::Simd;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -19,7 +20,6 @@ use crate::camera::Camera;
 use crate::error::{RenderError, RenderErrorKind};
 use crate::schedule::{FrameContext, Provenance, Schedule, Tile, TileOut, TileStats};
 use crate::shade::Shading;
-use octree_trace::Simd;
 
 /// How to run a frame. The default: all cores, no depth, no ids.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -732,7 +732,7 @@ pub trait Schedule: Sync {
 ///
 /// Where the CPU has a SIMD path of the packet kernel
 /// ([`FrameContext::simd`]), pixels go through it 4 x 4 (AVX-512) or 4 x 2
-/// (AVX2) at a time ([`FrameContext::trace_packet_into`]); on the scalar path
+/// (AVX2) at a time ([`FrameContext::trace_packets_into`]); on the scalar path
 /// each pixel's ray goes through the frame's grid of the top of the tree
 /// ([`octree_trace::trace_grid`]). Both give every ray its single trace's hit
 /// (with the ray's surface-plane filter when hits are refined), so the frame
@@ -762,6 +762,7 @@ impl Schedule for FullSchedule {
             ctx,
             &rays,
             [tile.x0, tile.y0, tile.x0 + tile.width, tile.y0 + tile.height],
+            &mut PacketScratch::default(),
             out,
         );
     }
@@ -769,15 +770,20 @@ impl Schedule for FullSchedule {
 
 /// Full tracing of the pixels `x0..x1` x `y0..y1` of a tile through the
 /// packet kernel ([`FrameContext::trace_packets_into`]), in packets of
-/// `PACKET_W x (lanes / PACKET_W)` pixels (fewer at the edges), one band of
-/// packets per call of the kernel (a call a packet cost the kernel's stack
-/// set-up, 8 KB, every 16 rays), each pixel put as traced.
-pub(crate) fn trace_in_packets(ctx: &FrameContext<'_>, rays: &TileRays<'_>, area: [u32; 4], out: &mut TileOut) {
+/// `PACKET_W x (lanes / PACKET_W)` pixels (fewer at the edges), each pixel
+/// put as traced. One call of the kernel a band of packets, not a packet:
+/// each call sets up the kernel's stack. `scratch` is the caller's, kept for
+/// a tile so that the blocks of the exact schedule allocate nothing.
+pub(crate) fn trace_in_packets<'a>(
+    ctx: &FrameContext<'a>,
+    rays: &TileRays<'_>,
+    area: [u32; 4],
+    scratch: &mut PacketScratch<'a>,
+    out: &mut TileOut,
+) {
     let [x0, y0, x1, y1] = area;
     let (pw, ph) = (PACKET_W, (ctx.simd().lanes() / PACKET_W as usize) as u32);
-    let mut at = Vec::with_capacity(((x1.saturating_sub(x0)) * ph) as usize);
-    let mut res = Vec::with_capacity(at.capacity());
-    let mut buf = PacketBuffers::default();
+    let PacketScratch { at, res, buf } = scratch;
     for by in (y0..y1).step_by(ph as usize) {
         at.clear();
         res.clear();
@@ -789,11 +795,20 @@ pub(crate) fn trace_in_packets(ctx: &FrameContext<'_>, rays: &TileRays<'_>, area
                 }
             }
         }
-        ctx.trace_packets_into(&mut res, &mut buf);
-        for (r, &(px, py)) in res.iter().zip(&at) {
+        ctx.trace_packets_into(res, buf);
+        for (r, &(px, py)) in res.iter().zip(at.iter()) {
             out.put(ctx, px, py, r, Provenance::Traced);
         }
     }
+}
+
+/// What [`trace_in_packets`] keeps between calls: the band's pixels, their
+/// results and the kernel's buffers.
+#[derive(Default)]
+pub(crate) struct PacketScratch<'a> {
+    at: Vec<(u32, u32)>,
+    res: Vec<PixelResult>,
+    buf: PacketBuffers<'a>,
 }
 
 /// A packet's width in pixels in full tracing; its height is the path's
