@@ -84,4 +84,39 @@ std::vector<int> int_list(const char* s) {
     return v;
 }
 
+// Every (threads, mode) frame of `scene` from `cam`: modes x1, x8 (4x2
+// packets) and x16 (4x4), each timed from its first ray to its last store;
+// `print(mode, threads, seconds, frame)` writes the program's JSON line, and
+// with `depth_out` each frame's depth goes to <depth_out>-<mode>-t<threads>.f32.
+template <class Print>
+void frames(RTCScene scene, const Camera& cam, int w, int h, const std::vector<int>& thread_counts,
+            const std::string& depth_out, Print print) {
+    const char* modes[] = {"x1", "x8", "x16"};
+    for (int threads : thread_counts)
+        for (const char* mode : modes) {
+            Frame f(w, h);
+            Tracer tr{scene, cam, Shade{}, f};
+            double a = now();
+            const std::string m = mode;
+            parallel_rows(h, 4, threads, [&](int y0, int y1) {
+                if (m == "x1") tr.rows1(y0, y1);
+                else if (m == "x8") tr.rows_packet<4, 2, RTCRayHit8>(y0, y1, rtcIntersect8);
+                else tr.rows_packet<4, 4, RTCRayHit16>(y0, y1, rtcIntersect16);
+            });
+            double b = now();
+            print(mode, threads, b - a, f);
+            std::fflush(stdout);
+            if (!depth_out.empty())
+                write_depth(depth_out + "-" + mode + "-t" + std::to_string(threads) + ".f32", f.depth);
+        }
+}
+
+// The sum of a frame's grey levels (printed, so that shading is not
+// optimised away and the modes can be compared).
+inline uint64_t grey_sum(const Frame& f) {
+    uint64_t grey = 0;
+    for (uint8_t c : f.grey) grey += c;
+    return grey;
+}
+
 }  // namespace peers

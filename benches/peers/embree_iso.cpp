@@ -154,32 +154,15 @@ int main(int argc, char** argv) {
     const size_t mesh_bytes = mesh.n_vertices() * 12 + mesh.n_triangles() * 12;
 
     Camera cam = scene_camera(w, h);
-    const char* modes[] = {"x1", "x8", "x16"};
-    for (int threads : thread_counts)
-        for (const char* mode : modes) {
-            Frame f(w, h);
-            Tracer tr{scene, cam, Shade{}, f};
-            double a = now();
-            const std::string m = mode;
-            parallel_rows(h, 4, threads, [&](int y0, int y1) {
-                if (m == "x1") tr.rows1(y0, y1);
-                else if (m == "x8") tr.rows_packet<4, 2, RTCRayHit8>(y0, y1, rtcIntersect8);
-                else tr.rows_packet<4, 4, RTCRayHit16>(y0, y1, rtcIntersect16);
-            });
-            double b = now();
-            uint64_t grey = 0;
-            for (uint8_t c : f.grey) grey += c;
-            std::printf("{\"renderer\":\"embree\",\"mode\":\"%s\",\"threads\":%d,\"n\":%d,\"width\":%d,\"height\":%d,"
-                        "\"seconds\":%.6f,\"hits\":%llu,\"grey_sum\":%llu,\"vertices\":%zu,\"triangles\":%zu,"
-                        "\"mesh_bytes\":%zu,\"embree_bytes\":%lld,\"embree_peak_bytes\":%lld,"
-                        "\"sample_seconds\":%.3f,\"mesh_seconds\":%.3f,\"bvh_seconds\":%.3f}\n",
-                        mode, threads, n, w, h, b - a, (unsigned long long)f.hits(), (unsigned long long)grey,
-                        mesh.n_vertices(), mesh.n_triangles(), mesh_bytes, (long long)embree_bytes.load(),
-                        (long long)embree_peak.load(), t1 - t0, t2 - t1, t3 - t2);
-            std::fflush(stdout);
-            if (!depth_out.empty())
-                write_depth(depth_out + "-" + mode + "-t" + std::to_string(threads) + ".f32", f.depth);
-        }
+    frames(scene, cam, w, h, thread_counts, depth_out, [&](const char* mode, int threads, double s, const Frame& f) {
+        std::printf("{\"renderer\":\"embree\",\"mode\":\"%s\",\"threads\":%d,\"n\":%d,\"width\":%d,\"height\":%d,"
+                    "\"seconds\":%.6f,\"hits\":%llu,\"grey_sum\":%llu,\"vertices\":%zu,\"triangles\":%zu,"
+                    "\"mesh_bytes\":%zu,\"embree_bytes\":%lld,\"embree_peak_bytes\":%lld,"
+                    "\"sample_seconds\":%.3f,\"mesh_seconds\":%.3f,\"bvh_seconds\":%.3f}\n",
+                    mode, threads, n, w, h, s, (unsigned long long)f.hits(), (unsigned long long)grey_sum(f),
+                    mesh.n_vertices(), mesh.n_triangles(), mesh_bytes, (long long)embree_bytes.load(),
+                    (long long)embree_peak.load(), t1 - t0, t2 - t1, t3 - t2);
+    });
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);
 }

@@ -110,29 +110,12 @@ int main(int argc, char** argv) {
     if (rtcGetDeviceError(dev) != RTC_ERROR_NONE) { std::fprintf(stderr, "Embree error %d\n", rtcGetDeviceError(dev)); return 1; }
     double t1 = now();
 
-    const char* modes[] = {"x1", "x8", "x16"};
-    for (int threads : thread_counts)
-        for (const char* mode : modes) {
-            Frame f(w, h);
-            Tracer tr{scene, cam, Shade{}, f};
-            double a = now();
-            const std::string m = mode;
-            parallel_rows(h, 4, threads, [&](int y0, int y1) {
-                if (m == "x1") tr.rows1(y0, y1);
-                else if (m == "x8") tr.rows_packet<4, 2, RTCRayHit8>(y0, y1, rtcIntersect8);
-                else tr.rows_packet<4, 4, RTCRayHit16>(y0, y1, rtcIntersect16);
-            });
-            double b = now();
-            uint64_t grey = 0;
-            for (uint8_t c : f.grey) grey += c;
-            std::printf("{\"renderer\":\"embree\",\"mode\":\"%s\",\"threads\":%d,\"spheres\":%zu,\"width\":%d,"
-                        "\"height\":%d,\"seconds\":%.6f,\"hits\":%llu,\"grey_sum\":%llu,\"bvh_seconds\":%.3f}\n",
-                        mode, threads, balls.size(), w, h, b - a, (unsigned long long)f.hits(),
-                        (unsigned long long)grey, t1 - t0);
-            std::fflush(stdout);
-            if (!depth_out.empty())
-                write_depth(depth_out + "-" + mode + "-t" + std::to_string(threads) + ".f32", f.depth);
-        }
+    frames(scene, cam, w, h, thread_counts, depth_out, [&](const char* mode, int threads, double s, const Frame& f) {
+        std::printf("{\"renderer\":\"embree\",\"mode\":\"%s\",\"threads\":%d,\"spheres\":%zu,\"width\":%d,"
+                    "\"height\":%d,\"seconds\":%.6f,\"hits\":%llu,\"grey_sum\":%llu,\"bvh_seconds\":%.3f}\n",
+                    mode, threads, balls.size(), w, h, s, (unsigned long long)f.hits(),
+                    (unsigned long long)grey_sum(f), t1 - t0);
+    });
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);
 }

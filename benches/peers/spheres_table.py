@@ -19,14 +19,12 @@ import os
 import re
 import sys
 
+from tablelib import lines, load, same_depth
+
 out = sys.argv[1]
 quick = "--quick" in sys.argv[2:]
 runs = os.path.join(out, "runs")
 
-
-def lines(path):
-    with open(path) as f:
-        return [json.loads(l) for l in f if l.strip()]
 
 
 ref = lines(os.path.join(runs, "spheres-reference.json"))[0]
@@ -40,8 +38,7 @@ for path in sorted(glob.glob(os.path.join(runs, "r*-spheres-*.json*"))):
             frames.setdefault(("embree", rec["mode"], rec["threads"]), []).append((rnd, rec["seconds"], rec["hits"]))
             meta["embree"] = rec
     else:
-        with open(path) as f:
-            rec = json.load(f)
+        rec = load(path)
         fr = rec["frame"]
         mode = re.match(r"r\d+-spheres-octant-(.+)-t\d+\.json$", os.path.basename(path)).group(1)
         frames.setdefault(("octant", mode, fr["threads"]), []).append((rnd, fr["seconds"], fr["hits"]))
@@ -78,8 +75,7 @@ for t in threads:
 
 
 def same(a, b):
-    with open(os.path.join(out, "depth", a + ".f32"), "rb") as f, open(os.path.join(out, "depth", b + ".f32"), "rb") as g:
-        return f.read() == g.read()
+    return same_depth(out, a, b)
 
 
 for _, _, label, dname in rows:

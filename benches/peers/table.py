@@ -20,19 +20,13 @@ import os
 import re
 import sys
 
+from tablelib import lines, load, same_depth
+
 out = sys.argv[1]
 quick = "--quick" in sys.argv[2:]
 runs = os.path.join(out, "runs")
 
 
-def lines(path):
-    with open(path) as f:
-        return [json.loads(l) for l in f if l.strip()]
-
-
-def load(path):
-    with open(path) as f:
-        return json.load(f)
 
 
 ref = load(os.path.join(runs, "reference.json"))
@@ -135,8 +129,7 @@ for t in threads:
 
 
 def same(a, b):
-    with open(os.path.join(out, "depth", a + ".f32"), "rb") as f, open(os.path.join(out, "depth", b + ".f32"), "rb") as g:
-        return f.read() == g.read()
+    return same_depth(out, a, b)
 
 
 for _, _, label, dname in rows:
