@@ -67,13 +67,7 @@ fn main() {
         // packets of 4 x lanes/4 pixels), then traced through the packet
         // kernel on the process's path (`OCTANT_SIMD`), or one at a time
         // through the grid on the scalar path, as full tracing traces them.
-        let ctx = octree_render::FrameContext::new(&tree, &cam, &sh);
-        let tile = octree_render::Tile {
-            x0: 0,
-            y0: 0,
-            width: w,
-            height: h,
-        };
+        let (ctx, tile) = whole_image(&tree, &cam, &sh);
         let tr = ctx.tile_rays(tile);
         let simd = octree_trace::Simd::active();
         let ph = simd.lanes() as u32 / 4;
@@ -116,13 +110,7 @@ fn main() {
     if which == "rays" {
         // The pixel rays alone (made, not traced), one thread: the frame's
         // ray set-up.
-        let ctx = octree_render::FrameContext::new(&tree, &cam, &sh);
-        let tile = octree_render::Tile {
-            x0: 0,
-            y0: 0,
-            width: w,
-            height: h,
-        };
+        let (ctx, tile) = whole_image(&tree, &cam, &sh);
         let mut best = f64::INFINITY;
         let mut sum = 0i64;
         for _ in 0..reps {
@@ -157,4 +145,14 @@ fn main() {
 /// does not parse.
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
     std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+}
+
+/// A frame context for the camera and the one tile that covers its image.
+fn whole_image<'a>(
+    tree: &'a Tree,
+    cam: &'a Camera,
+    sh: &'a Shading,
+) -> (octree_render::FrameContext<'a>, octree_render::Tile) {
+    let ctx = octree_render::FrameContext::new(tree, cam, sh);
+    (ctx, octree_render::Tile::grid(cam.width(), cam.height(), [0, 0])[0])
 }
