@@ -49,7 +49,8 @@ impl Simd {
     pub const ALL: [Simd; 3] = [Simd::Scalar, Simd::Avx2, Simd::Avx512];
 
     /// The rays one packet of the path takes: 16 for AVX-512 (two
-    /// registers of eight, measured faster than one), 8 for the others.
+    /// registers of eight, measured faster than one: `docs/BENCHMARKS.md`),
+    /// 8 for the others.
     pub fn lanes(self) -> usize {
         match self {
             Simd::Avx512 => 16,
