@@ -4,8 +4,7 @@
 //! `beam`).
 
 use octree_core::Tree;
-use octree_trace::surface::Refine;
-use octree_trace::{Hit, IndexRay, Path, Stats, trace_from, trace_from_with, trace_path, trace_path_with};
+use octree_trace::{Hit, IndexRay, Path, Query, Start, Stats};
 
 /// A ray's octree trajectory: its first hit and the branch from the root to
 /// it (empty for a miss or a root-leaf hit).
@@ -22,10 +21,7 @@ impl Trajectory {
     /// surface planes (`octree_trace::surface`) where it has them.
     pub fn trace(tree: &Tree, ray: &IndexRay, surface: bool, stats: &mut Stats) -> Trajectory {
         let mut t = Trajectory::default();
-        t.hit = match surface.then(|| Refine::new(tree, ray)).flatten() {
-            None => trace_path(tree, ray, &mut t.path, stats),
-            Some(mut r) => trace_path_with(tree, ray, &mut r, &mut t.path, stats).map(|h| r.apply(h)),
-        };
+        t.hit = Query::new().surface(surface).record(&mut t.path).run(tree, ray, stats);
         t
     }
 }
@@ -78,10 +74,14 @@ pub fn trace_between(
 ) -> Restart {
     match fork_depth(a, b) {
         Some(d) if d > 0 => {
-            out.hit = match surface.then(|| Refine::new(tree, ray)).flatten() {
-                None => trace_from(tree, ray, &a.path, d, &mut out.path, stats),
-                Some(mut r) => trace_from_with(tree, ray, &mut r, &a.path, d, &mut out.path, stats).map(|h| r.apply(h)),
-            };
+            out.hit = Query::new()
+                .start(Start::Fork {
+                    path: &a.path,
+                    depth: d,
+                })
+                .surface(surface)
+                .record(&mut out.path)
+                .run(tree, ray, stats);
             if out.hit.is_some() {
                 Restart::Fork { depth: d as u8 }
             } else {

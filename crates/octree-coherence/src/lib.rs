@@ -7,7 +7,7 @@
 //! the exact schedule stands on: the clearance of a conservative cone over a
 //! block of rays (no occupied leaf nearer than it along the cone's axis) and
 //! a cached point location that turns the ray's point before the clearance
-//! into a branch for `octree_trace::trace_resume`, or, for a ray whose
+//! into a branch for `octree_trace::Start::Resume`, or, for a ray whose
 //! certificate ends before the cube, the branch at its entry
 //! (`entry_point`, `Locator::resume_near_entry`).
 //!

@@ -116,7 +116,7 @@ impl<'a> Locator<'a> {
     }
 
     /// Locate the point `p` (integer units) and describe it for
-    /// `octree_trace::trace_resume`: the branch of nodes holding it, and the
+    /// `octree_trace::Start::Resume`: the branch of nodes holding it, and the
     /// depth from which on `p` lies within `margin` of a split plane (so
     /// that the child holding it is not certain). `None` when `p` is not
     /// inside the root cube by more than `margin`, or the root is not a node.
@@ -232,7 +232,7 @@ mod tests {
     use super::*;
     use octree_core::{BuildOptions, Form, Frame, NodeKind, Sphere, build};
     use octree_trace::testing::tree_from_leaves;
-    use octree_trace::{IndexRay, Stats, trace, trace_resume};
+    use octree_trace::{IndexRay, Query, Start, Stats, trace};
 
     /// A ray that enters the cube a hair before a split plane, crosses it
     /// before its point `P` (4 margins in) and has its first hit in the
@@ -272,13 +272,17 @@ mod tests {
             let at = loc
                 .resume_near_entry(p, spread, crate::beam::MARGIN)
                 .expect("P is inside");
-            let got = trace_resume(&tree, &ray, &at, &mut Stats::default());
+            let got = Query::new()
+                .start(Start::Resume(at))
+                .run(&tree, &ray, &mut Stats::default());
             assert_eq!(got, Some(want), "eps {eps} slope {slope}");
             // Without the spread the branch is not cut: A is skipped.
             let at0 = loc
                 .resume_near_entry(p, [0.0; 3], crate::beam::MARGIN)
                 .expect("P is inside");
-            let wrong = trace_resume(&tree, &ray, &at0, &mut Stats::default());
+            let wrong = Query::new()
+                .start(Start::Resume(at0))
+                .run(&tree, &ray, &mut Stats::default());
             assert_ne!(wrong.map(|h| h.cell), Some(a), "eps {eps}: the spread is what finds A");
         }
     }

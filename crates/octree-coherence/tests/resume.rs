@@ -1,4 +1,5 @@
-//! `trace_resume` from a located point equals `trace` from the root, on
+//! A query resumed at a located point (`Start::Resume`) equals the query
+//! from the root, hit and recorded branch, on
 //! random trees with the hard rays, random rays and rays aimed at leaves,
 //! for points anywhere on the ray before its first hit (the premise the exact
 //! schedule's certificate gives), including points on split planes.
@@ -7,7 +8,7 @@ use octree_coherence::Locator;
 use octree_core::CellBox;
 use octree_core::{Form, Tree};
 use octree_trace::testing::{SplitMix64, aimed_ray, hard_rays, random_ray, random_tree};
-use octree_trace::{IndexRay, Stats, trace, trace_resume, trace_resume_with, trace_with};
+use octree_trace::{IndexRay, Path, Query, Start, Stats, Stop};
 
 const MARGIN: f64 = 1e-3;
 
@@ -33,10 +34,12 @@ fn kept(cell: CellBox, salt: u64) -> bool {
 /// resumed anywhere before the first *accepted* leaf.
 fn check_with(tree: &Tree, ray: &IndexRay, rng: &mut SplitMix64, salt: Option<u64>) -> usize {
     let mut st = Stats::default();
-    let full = match salt {
-        None => trace(tree, ray, &mut st),
-        Some(s) => trace_with(tree, ray, &mut |_, _, c| kept(c, s), &mut st),
-    };
+    let mut keep = |_, _, c| salt.is_none_or(|s| kept(c, s));
+    let mut full_path = Path::default();
+    let full = Query::new()
+        .stop(Stop::Filter(&mut keep))
+        .record(&mut full_path)
+        .run(tree, ray, &mut st);
     let (o, d) = (ray.origin(), ray.dir());
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     // Parameters to try: before the hit's entry (less a tick's worth), or
@@ -73,15 +76,24 @@ fn check_with(tree: &Tree, ray: &IndexRay, rng: &mut SplitMix64, salt: Option<u6
             p[a] = ((p[a] / 256.0).round()) * 256.0;
         }
         let Some(at) = loc.resume_at(p, MARGIN) else { continue };
-        let got = match salt {
-            None => trace_resume(tree, ray, &at, &mut st),
-            Some(s) => trace_resume_with(tree, ray, &mut |_, _, c| kept(c, s), &at, &mut st),
-        };
+        let mut path = Path::default();
+        let got = Query::new()
+            .start(Start::Resume(at))
+            .stop(Stop::Filter(&mut keep))
+            .record(&mut path)
+            .run(tree, ray, &mut st);
+        if salt.is_none() {
+            // Without a filter, the plain stop (the filter's walk is the
+            // same but for the leaf tests).
+            let plain = Query::new().start(Start::Resume(at)).run(tree, ray, &mut st);
+            assert_eq!(plain, got, "resumed at {p:?} (t = {t}): plain stop");
+        }
         match (full, got) {
             (None, None) => {}
             (Some(a), Some(b)) => {
                 assert_eq!((a.leaf, a.cell), (b.leaf, b.cell), "resumed at {p:?} (t = {t})");
                 assert!((a.t - b.t).abs() <= 1e-9 * a.t.abs().max(1.0), "t {} vs {}", a.t, b.t);
+                assert_eq!(path, full_path, "resumed at {p:?} (t = {t}): the recorded branch");
             }
             _ => panic!("resumed at {p:?} (t = {t}): {full:?} vs {got:?}"),
         }

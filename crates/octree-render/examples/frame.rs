@@ -89,12 +89,14 @@ fn main() {
             let t0 = std::time::Instant::now();
             if simd == octree_trace::Simd::Scalar {
                 for ((r, h), s) in rays.iter().zip(&mut hits).zip(&mut stats) {
-                    *h = octree_trace::trace_grid(&grid, r, s);
+                    *h = octree_trace::Query::new()
+                        .start(octree_trace::Start::Grid(&grid))
+                        .run(&tree, r, s);
                 }
             } else {
                 let n = simd.lanes();
                 for ((r, h), s) in rays.chunks(n).zip(hits.chunks_mut(n)).zip(stats.chunks_mut(n)) {
-                    octree_trace::trace_packet_on(simd, &tree, r, h, s);
+                    octree_trace::trace_packet(simd, &tree, r, false, h, s);
                 }
             }
             best = best.min(t0.elapsed().as_secs_f64());

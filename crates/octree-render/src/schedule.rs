@@ -7,7 +7,7 @@
 //! by pixel, whether to trace fully from the root
 //! ([`FrameContext::trace_pixel`]), to restart from a fork node (it builds
 //! the ray with [`FrameContext::pixel_ray`] and calls
-//! `octree_trace::trace_from` itself), or to fill a pixel by interpolation;
+//! an `octree_trace::Query` from `Start::Fork` itself), or to fill a pixel by interpolation;
 //! it writes every pixel of its tile and records every traversal it makes.
 //!
 //! Determinism contract: a schedule's output for a tile must depend only on
@@ -16,15 +16,13 @@
 //! caches) lives inside one `render_tile` call.
 //!
 //! [`FullSchedule`], full tracing, is the first schedule (each pixel's ray
-//! from the root, through the frame's top grid, `octree_trace::trace_grid`);
+//! from the root, through the frame's top grid, `octree_trace::Start::Grid`);
 //! the coherence schedules of `octree-coherence` come later.
 //!
 //! Not here: threads and timing (see `render`), shading rules (see `shade`).
 
-use octree_core::{CellBox, NodeKind};
 use octree_core::{Frame, ROOT_EDGE, Tree};
-use octree_trace::surface::Refine;
-use octree_trace::{Hit, IndexRay, LeafFilter, Resume, Simd, Stats, TopGrid, WorldRay};
+use octree_trace::{Hit, IndexRay, Query, Resume, Simd, Start, Stats, TopGrid, WorldRay};
 
 use crate::camera::Camera;
 use crate::math::slab_entry;
@@ -267,7 +265,7 @@ impl TileOut {
         (py - self.tile.y0) as usize * self.tile.width as usize + (px - self.tile.x0) as usize
     }
 
-    /// Count one traversal (call once per `trace` or `trace_from`).
+    /// Count one traversal (call once per query traced).
     #[inline]
     pub fn record(&mut self, res: &PixelResult, origin: TraceOrigin) {
         match origin {
@@ -372,7 +370,7 @@ pub struct FrameContext<'a> {
     shading: &'a Shading,
     surface: bool,
     /// The top of the tree as a grid: every ray traced from the root starts
-    /// below it ([`octree_trace::trace_grid`]).
+    /// below it ([`octree_trace::Start::Grid`]).
     grid: TopGrid<'a>,
     /// Whether a hit's colour depends on its leaf alone (a stored normal or
     /// a precomputed diffuse term, not the face the ray entered by).
@@ -420,7 +418,7 @@ impl<'a> FrameContext<'a> {
     /// from the root. Consecutive rays form the packets (the path's lanes at
     /// a time), so `res` should hold neighbouring pixels together; `buf`
     /// holds the kernel's inputs and outputs between calls.
-    pub fn trace_packets_into(&self, res: &mut [PixelResult], buf: &mut PacketBuffers<'a>) {
+    pub fn trace_packets_into(&self, res: &mut [PixelResult], buf: &mut PacketBuffers) {
         buf.rays.clear();
         buf.which.clear();
         for (i, r) in res.iter_mut().enumerate() {
@@ -435,25 +433,14 @@ impl<'a> FrameContext<'a> {
         buf.hits.resize(n, None);
         buf.stats.clear();
         buf.stats.resize(n, Stats::default());
-        if self.surface {
-            buf.filters.clear();
-            buf.filters.extend(buf.rays.iter().map(|r| LaneRefine(self.refine(r))));
-            octree_trace::trace_packet_with_on(
-                self.simd,
-                self.tree,
-                &buf.rays,
-                &mut buf.filters,
-                &mut buf.hits,
-                &mut buf.stats,
-            );
-            for (h, f) in buf.hits.iter_mut().zip(&buf.filters) {
-                if let (Some(hit), Some(r)) = (*h, &f.0) {
-                    *h = Some(r.apply(hit));
-                }
-            }
-        } else {
-            octree_trace::trace_packet_on(self.simd, self.tree, &buf.rays, &mut buf.hits, &mut buf.stats);
-        }
+        octree_trace::trace_packet(
+            self.simd,
+            self.tree,
+            &buf.rays,
+            self.surface,
+            &mut buf.hits,
+            &mut buf.stats,
+        );
         for k in 0..n {
             let r = &mut res[buf.which[k]];
             r.hit = buf.hits[k];
@@ -480,33 +467,24 @@ impl<'a> FrameContext<'a> {
     /// [`FrameContext::surface`]. Every schedule traces through this (or
     /// [`FrameContext::resume_ray`]), so every schedule refines alike. The
     /// trace starts below the frame's grid of the top of the tree
-    /// ([`octree_trace::trace_grid`]: `octree_trace::trace`'s hit, fewer
+    /// ([`octree_trace::Start::Grid`]: `octree_trace::trace`'s hit, fewer
     /// node visits).
     #[inline]
     pub fn trace_ray(&self, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-        match self.refine(ray) {
-            None => octree_trace::trace_grid(&self.grid, ray, stats),
-            Some(mut r) => octree_trace::trace_grid_with(&self.grid, ray, &mut r, stats).map(|h| r.apply(h)),
-        }
+        Query::new()
+            .start(Start::Grid(&self.grid))
+            .surface(self.surface)
+            .run(self.tree, ray, stats)
     }
 
-    /// [`octree_trace::trace_resume`] of `ray` at `at`, on the surface
+    /// The first hit of `ray` resumed at `at` ([`octree_trace::Start::Resume`]), on the surface
     /// planes when [`FrameContext::surface`].
     #[inline]
     pub fn resume_ray(&self, ray: &IndexRay, at: &Resume<'_>, stats: &mut Stats) -> Option<Hit> {
-        match self.refine(ray) {
-            None => octree_trace::trace_resume(self.tree, ray, at, stats),
-            Some(mut r) => octree_trace::trace_resume_with(self.tree, ray, &mut r, at, stats).map(|h| r.apply(h)),
-        }
-    }
-
-    /// The surface-plane filter for `ray`, when hits are refined.
-    pub(crate) fn refine(&self, ray: &IndexRay) -> Option<Refine<'a>> {
-        if self.surface {
-            Refine::new(self.tree, ray)
-        } else {
-            None
-        }
+        Query::new()
+            .start(Start::Resume(*at))
+            .surface(self.surface)
+            .run(self.tree, ray, stats)
     }
 
     /// The tree.
@@ -642,26 +620,14 @@ fn meets_cube(o: [f64; 3], d: [f64; 3]) -> bool {
     slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
 }
 
-/// A lane's surface-plane filter in a packet: every leaf is the hit where
-/// there is none.
-struct LaneRefine<'a>(Option<Refine<'a>>);
-
 /// What [`FrameContext::trace_packets_into`] hands the packet kernel, kept
 /// between calls so that a tile allocates it once.
 #[derive(Default)]
-pub struct PacketBuffers<'a> {
+pub struct PacketBuffers {
     rays: Vec<IndexRay>,
     which: Vec<usize>,
     hits: Vec<Option<Hit>>,
     stats: Vec<Stats>,
-    filters: Vec<LaneRefine<'a>>,
-}
-
-impl LeafFilter for LaneRefine<'_> {
-    #[inline]
-    fn accept(&mut self, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
-        self.0.as_mut().is_none_or(|r| r.accept(leaf, kind, cell))
-    }
 }
 
 /// The pixel rays of one tile ([`FrameContext::tile_rays`]).
@@ -734,7 +700,7 @@ pub trait Schedule: Sync {
 /// ([`FrameContext::simd`]), pixels go through it 4 x 4 (AVX-512) or 4 x 2
 /// (AVX2) at a time ([`FrameContext::trace_packets_into`]); on the scalar path
 /// each pixel's ray goes through the frame's grid of the top of the tree
-/// ([`octree_trace::trace_grid`]). Both give every ray its single trace's hit
+/// ([`octree_trace::Start::Grid`]). Both give every ray its single trace's hit
 /// (with the ray's surface-plane filter when hits are refined), so the frame
 /// is the same bit for bit; the node counts differ (from the root in packets,
 /// below the grid on the scalar path). Figures in `docs/BENCHMARKS.md`.
@@ -778,7 +744,7 @@ pub(crate) fn trace_in_packets<'a>(
     ctx: &FrameContext<'a>,
     rays: &TileRays<'_>,
     area: [u32; 4],
-    scratch: &mut PacketScratch<'a>,
+    scratch: &mut PacketScratch,
     out: &mut TileOut,
 ) {
     let [x0, y0, x1, y1] = area;
@@ -805,10 +771,10 @@ pub(crate) fn trace_in_packets<'a>(
 /// What [`trace_in_packets`] keeps between calls: the band's pixels, their
 /// results and the kernel's buffers.
 #[derive(Default)]
-pub(crate) struct PacketScratch<'a> {
+pub(crate) struct PacketScratch {
     at: Vec<(u32, u32)>,
     res: Vec<PixelResult>,
-    buf: PacketBuffers<'a>,
+    buf: PacketBuffers,
 }
 
 /// A packet's width in pixels in full tracing; its height is the path's

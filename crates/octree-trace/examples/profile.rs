@@ -4,7 +4,7 @@
 //! Usage: `cargo run --release -p octree-trace --example profile [integer|float|filter|surface] [depth]`
 //! (`filter`: the walk with an accept-everything leaf filter, which carries
 //! cells; `surface`: the sub-voxel surface test on a tree built with the
-//! surface channel, `octree_trace::surface::trace_surface`).
+//! surface channel, a `Query` with `Stop::Surface`).
 //! `REPS` (default 20) sets the repetitions; instructions per ray are
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * 65536)` under `valgrind --tool=callgrind`.
 
@@ -57,12 +57,18 @@ fn main() {
         }
     }
     fn accept_all(tree: &octree_core::Tree, r: &octree_trace::IndexRay, st: &mut Stats) -> Option<octree_trace::Hit> {
-        integer::trace_with(tree, r, &mut |_, _, _| true, st)
+        let mut all = |_, _, _| true;
+        octree_trace::Query::new()
+            .stop(octree_trace::Stop::Filter(&mut all))
+            .run(tree, r, st)
+    }
+    fn surface(tree: &octree_core::Tree, r: &octree_trace::IndexRay, st: &mut Stats) -> Option<octree_trace::Hit> {
+        octree_trace::Query::new().surface(true).run(tree, r, st)
     }
     let f = match which {
         "float" => float::trace,
         "filter" => accept_all,
-        "surface" => octree_trace::surface::trace_surface,
+        "surface" => surface,
         _ => integer::trace,
     };
     let mut st = Stats::default();
@@ -97,7 +103,11 @@ fn main() {
         let mut rejected = 0;
         for r in &rays {
             if let Some(mut f) = octree_trace::surface::Refine::new(&tree, r) {
-                octree_trace::trace_with(&tree, r, &mut f, &mut Stats::default());
+                octree_trace::Query::new().stop(octree_trace::Stop::Filter(&mut f)).run(
+                    &tree,
+                    r,
+                    &mut Stats::default(),
+                );
                 rejected += f.rejected();
             }
         }

@@ -3,12 +3,15 @@
 //! Exact integer ray traversal of octrees: the paper's discrete ray casting
 //! (main direction, state byte from three projections, child order from a
 //! table), one walk generic over what stops it (first hit, a leaf filter,
-//! level of detail, a resume point), the top of a tree as a dense grid that
-//! a ray crosses by an exact integer line walk before the walk takes over
-//! below it (`TopGrid`, `trace_grid`: the scalar path's full tracing), the
-//! packet kernel that takes 16 rays of one set-up (8 without AVX-512) down
-//! the tree together, each lane's integer state in SIMD registers and each
-//! ray's own answer (`trace_packet`, `trace_packet_on`; its paths, AVX-512,
+//! level of detail, a resume point), asked through one entry point
+//! (`Query`: where a walk starts, what stops it, whether its branch is
+//! recorded; the surface test's refinement inside), the top of a tree as a
+//! dense grid that a ray crosses by an exact integer line walk before the
+//! walk takes over below it (`TopGrid`, `Start::Grid`: the scalar path's
+//! full tracing), the packet kernel that takes 16 rays of one set-up (8
+//! without AVX-512) down the tree together, each lane's integer state in
+//! SIMD registers and each ray's own answer (`trace_packet`: the query
+//! from the root for many rays; its paths, AVX-512,
 //! AVX2 and a portable form, chosen at run time: `Simd`), the sub-voxel surface test as a leaf
 //! filter (`surface`, float, on the exact walk's candidate leaves), a float
 //! parametric traversal as the classic baseline, and an exact brute-force
@@ -39,10 +42,6 @@ pub mod surface;
 pub mod testing;
 
 pub use hit::{Hit, Path, Stats};
-pub use integer::{BoxRay, LeafFilter, Lod, LodHit, LodTarget, trace, trace_from, trace_lod, trace_path};
-pub use integer::{
-    GRID_MAX_DEPTH, PACKET_LANES, Simd, TopGrid, trace_grid, trace_grid_with, trace_packet, trace_packet_on,
-    trace_packet_with, trace_packet_with_on,
-};
-pub use integer::{Resume, trace_from_with, trace_path_with, trace_resume, trace_resume_with, trace_with};
+pub use integer::{BoxRay, LeafFilter, Lod, LodHit, LodTarget, trace, trace_lod};
+pub use integer::{GRID_MAX_DEPTH, PACKET_LANES, Query, Resume, Simd, Start, Stop, TopGrid, trace_packet};
 pub use ray::{FRAC_BITS, IndexRay, ONE, ROOT_TICKS, RayError, WorldRay, main_axis, other_axes};

@@ -22,7 +22,7 @@
 use octree_core::{CellBox, NodeKind, Normals, Surfaces, Tree};
 
 use crate::integer::LeafFilter;
-use crate::{Hit, IndexRay, Stats};
+use crate::{Hit, IndexRay};
 
 /// The surface test of one ray; after a traversal, [`Refine::t`] holds the
 /// refined parameter of the leaf it accepted last.
@@ -157,17 +157,4 @@ fn direction(normals: &Normals, i: usize) -> ([f64; 3], f64) {
         Normals::Oct16(v) => oct(v[i] as u32, 8),
     };
     (n, (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt())
-}
-
-/// The first hit of `ray` on `tree`'s surface: [`crate::trace`] with the
-/// surface test, the hit's `t` refined. Equals [`crate::trace`] on a tree
-/// without a surface channel.
-pub fn trace_surface(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-    match Refine::new(tree, ray) {
-        None => crate::trace(tree, ray, stats),
-        Some(mut r) => {
-            let hit = crate::trace_with(tree, ray, &mut r, stats)?;
-            Some(r.apply(hit))
-        }
-    }
 }

@@ -1,15 +1,15 @@
-//! Leaf filters (`trace_with` and its siblings): rejecting a leaf must be
+//! Leaf filters (`Stop::Filter` of a `Query`, from every start): rejecting a leaf must be
 //! the same as the leaf not being there. Each test rejects a pseudo-random
 //! half of the leaves (decided by the leaf's cell, so every entry point sees
 //! the same filter) and compares with the exact reference on the tree built
 //! from the accepted leaves only, on random trees to depth 14, random and
 //! hard rays; an accept-everything filter equals the plain entry points.
-//! (`trace_resume_with` is tested with the point locator, in
+//! (the filter from a resume point is tested with the point locator, in
 //! `octree-coherence/tests/resume.rs`.)
 
 use octree_core::{CellBox, Form, NodeKind, Tree};
 use octree_trace::testing::{hard_rays, leaves, random_ray, random_tree, tree_from_leaves};
-use octree_trace::{IndexRay, Path, Stats, integer, reference};
+use octree_trace::{IndexRay, Path, Query, Start, Stats, Stop, integer, reference};
 
 /// Whether the test's filter keeps `cell`: a hash of its coordinates.
 fn kept(cell: CellBox, salt: u64) -> bool {
@@ -49,7 +49,7 @@ fn rejecting_a_leaf_equals_removing_it() {
                 rejected += !k as u64;
                 k
             };
-            let got = integer::trace_with(&tree, &ray, &mut filter, &mut st);
+            let got = Query::new().stop(Stop::Filter(&mut filter)).run(&tree, &ray, &mut st);
             let want = reference::trace(&reduced, &ray);
             assert_eq!(got.map(|h| h.cell), want.map(|h| h.cell), "seed {seed} ray {ray:?}");
             if let (Some(g), Some(w)) = (got, want) {
@@ -59,7 +59,10 @@ fn rejecting_a_leaf_equals_removing_it() {
             }
             // The path variant reports the same hit and a branch to it.
             let mut path = Path::default();
-            let with_path = integer::trace_path_with(&tree, &ray, &mut |_, _, c| kept(c, seed), &mut path, &mut st);
+            let with_path = Query::new()
+                .stop(Stop::Filter(&mut |_, _, c| kept(c, seed)))
+                .record(&mut path)
+                .run(&tree, &ray, &mut st);
             assert_eq!(with_path.map(|h| h.cell), got.map(|h| h.cell));
             if let Some(h) = with_path
                 && path.len > 0
@@ -69,8 +72,11 @@ fn rejecting_a_leaf_equals_removing_it() {
                 // A restart at any depth of that branch finds it again.
                 for d in 0..path.len as usize {
                     let mut p2 = Path::default();
-                    let again =
-                        integer::trace_from_with(&tree, &ray, &mut |_, _, c| kept(c, seed), &path, d, &mut p2, &mut st);
+                    let again = Query::new()
+                        .start(Start::Fork { path: &path, depth: d })
+                        .stop(Stop::Filter(&mut |_, _, c| kept(c, seed)))
+                        .record(&mut p2)
+                        .run(&tree, &ray, &mut st);
                     assert_eq!(again.map(|h| h.cell), Some(h.cell), "restart at depth {d}");
                 }
             }
@@ -87,7 +93,9 @@ fn accepting_every_leaf_is_the_plain_trace() {
         for ray in rays(seed + 50, depth) {
             let mut st = Stats::default();
             let a = integer::trace(&tree, &ray, &mut st);
-            let b = integer::trace_with(&tree, &ray, &mut |_, _, _| true, &mut st);
+            let b = Query::new()
+                .stop(Stop::Filter(&mut |_, _, _| true))
+                .run(&tree, &ray, &mut st);
             assert_eq!(a, b, "{ray:?}");
         }
     }

@@ -1,10 +1,10 @@
-//! Restart at a fork node (`trace_from`) against full traces and the
+//! Restart at a fork node (`Start::Fork` of a `Query`) against full traces and the
 //! reference: restarting on the hit's own path at any depth finds the same
 //! leaf, and a restart in an unrelated subtree finds only what lies there.
 
 use octree_core::Form;
 use octree_trace::testing::{random_ray, random_tree};
-use octree_trace::{Path, Stats, integer, reference};
+use octree_trace::{Path, Query, Start, Stats, reference};
 
 #[test]
 fn restart_on_own_path_finds_the_same_hit() {
@@ -16,12 +16,15 @@ fn restart_on_own_path_finds_the_same_hit() {
             let ray = random_ray(seed * 7919 + k, depth);
             let mut st = Stats::default();
             let mut path = Path::default();
-            let full = integer::trace_path(&tree, &ray, &mut path, &mut st);
+            let full = Query::new().record(&mut path).run(&tree, &ray, &mut st);
             assert_eq!(full.map(|h| h.cell), reference::trace(&tree, &ray).map(|h| h.cell));
             let Some(full) = full else { continue };
             for d in 0..path.len as usize {
                 let mut p2 = Path::default();
-                let got = integer::trace_from(&tree, &ray, &path, d, &mut p2, &mut st)
+                let got = Query::new()
+                    .start(Start::Fork { path: &path, depth: d })
+                    .record(&mut p2)
+                    .run(&tree, &ray, &mut st)
                     .unwrap_or_else(|| panic!("restart at depth {d} lost the hit of {ray:?}"));
                 assert_eq!(got.cell, full.cell, "restart at depth {d}");
                 assert_eq!(got.leaf, full.leaf);
@@ -48,7 +51,7 @@ fn restart_elsewhere_finds_only_what_the_subtree_holds() {
             let ray = random_ray(seed * 31 + k, depth);
             let mut st = Stats::default();
             let mut p = Path::default();
-            if integer::trace_path(&tree, &ray, &mut p, &mut st).is_some() && p.len > 1 {
+            if Query::new().record(&mut p).run(&tree, &ray, &mut st).is_some() && p.len > 1 {
                 paths.push(p);
             }
         }
@@ -58,7 +61,10 @@ fn restart_elsewhere_finds_only_what_the_subtree_holds() {
             let mut st = Stats::default();
             let mut out = Path::default();
             let sub = p.cells[d];
-            let got = integer::trace_from(&tree, &ray, p, d, &mut out, &mut st);
+            let got = Query::new()
+                .start(Start::Fork { path: p, depth: d })
+                .record(&mut out)
+                .run(&tree, &ray, &mut st);
             // The reference restricted to the subtree: the first crossed leaf
             // inside `sub`.
             let restricted = octree_trace::testing::leaves(&tree)

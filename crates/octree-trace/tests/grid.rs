@@ -1,4 +1,4 @@
-//! The grid walk (`trace_grid`: the top of the tree as a dense grid crossed
+//! The grid walk (`Start::Grid`: the top of the tree as a dense grid crossed
 //! by an exact line walk) against the exact reference and the single walk:
 //! every suite of `suites` run with `testing::grid_trace`, which traces each
 //! ray through a grid of depth 0 to 4 (picked from the ray) and fails when
@@ -11,9 +11,7 @@ mod suites;
 
 use octree_core::Form;
 use octree_trace::testing::{aimed_ray, compare, grid_trace, hard_rays, random_ray, random_tree};
-use octree_trace::{
-    GRID_MAX_DEPTH, IndexRay, Stats, TopGrid, reference, trace, trace_grid, trace_grid_with, trace_with,
-};
+use octree_trace::{GRID_MAX_DEPTH, IndexRay, Query, Start, Stats, Stop, TopGrid, reference, trace};
 use suites::Reject;
 
 suites::stand_in_suites!(grid_trace);
@@ -31,7 +29,9 @@ fn every_grid_depth_on_random_scenes() {
             for g in 0..=GRID_MAX_DEPTH {
                 let grid = TopGrid::new(&tree, g);
                 for (i, ray) in rays.iter().enumerate() {
-                    let got = trace_grid(&grid, ray, &mut Stats::default());
+                    let got = Query::new()
+                        .start(Start::Grid(&grid))
+                        .run(&tree, ray, &mut Stats::default());
                     assert_eq!(
                         got,
                         trace(&tree, ray, &mut Stats::default()),
@@ -45,7 +45,7 @@ fn every_grid_depth_on_random_scenes() {
     }
 }
 
-/// The filtered grid walk: the hit is `trace_with`'s with the same filter,
+/// The filtered grid walk: the hit is the filtered walk's from the root with the same filter,
 /// asked about the same leaves in the same number (a leaf coarser than the
 /// grid, met in several grid cells, is asked once).
 #[test]
@@ -64,8 +64,14 @@ fn filtered_grid_walk_equals_the_filtered_single_walk() {
                 let grid = TopGrid::new(&tree, g);
                 for (i, ray) in rays.iter().enumerate() {
                     let (mut f, mut h) = (Reject::for_ray(i), Reject::for_ray(i));
-                    let got = trace_grid_with(&grid, ray, &mut f, &mut Stats::default());
-                    let single = trace_with(&tree, ray, &mut h, &mut Stats::default());
+                    let got = Query::new().start(Start::Grid(&grid)).stop(Stop::Filter(&mut f)).run(
+                        &tree,
+                        ray,
+                        &mut Stats::default(),
+                    );
+                    let single = Query::new()
+                        .stop(Stop::Filter(&mut h))
+                        .run(&tree, ray, &mut Stats::default());
                     assert_eq!(got, single, "depth {depth} {form:?} grid {g} ray {i}: {ray:?}");
                     assert_eq!(
                         f.asked, h.asked,

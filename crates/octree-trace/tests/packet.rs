@@ -1,4 +1,4 @@
-//! The packet kernel (`trace_packet_on`) against the exact reference and
+//! The packet kernel (`trace_packet`) against the exact reference and
 //! the single walk, on every SIMD path this CPU has (the portable one
 //! always; AVX2 and AVX-512 where the CPU has them, the others named as
 //! skipped by `simd_paths_this_cpu_runs`): every suite of `suites` run with
@@ -12,10 +12,10 @@
 mod suites;
 
 use octree_core::Form;
-use octree_trace::testing::{aimed_ray, compare, hard_rays, packet_trace, random_ray, random_tree, simd_paths};
-use octree_trace::{
-    IndexRay, PACKET_LANES, Simd, Stats, reference, trace, trace_packet_on, trace_packet_with_on, trace_with,
+use octree_trace::testing::{
+    aimed_ray, compare, hard_rays, packet_trace, packet_with_filters, random_ray, random_tree, simd_paths,
 };
+use octree_trace::{IndexRay, PACKET_LANES, Query, Simd, Stats, Stop, reference, trace, trace_packet};
 use suites::Reject;
 
 suites::stand_in_suites!(packet_trace);
@@ -51,7 +51,7 @@ fn random_scenes_in_mixed_packets() {
             for path in simd_paths() {
                 let mut hits = vec![None; rays.len()];
                 let mut stats = vec![Stats::default(); rays.len()];
-                trace_packet_on(path, &tree, &rays, &mut hits, &mut stats);
+                trace_packet(path, &tree, &rays, false, &mut hits, &mut stats);
                 for (i, ray) in rays.iter().enumerate() {
                     let mut s = Stats::default();
                     assert_eq!(
@@ -69,7 +69,7 @@ fn random_scenes_in_mixed_packets() {
     }
 }
 
-/// The filtered packet walk: each lane's hit is `trace_with`'s with the
+/// The filtered packet walk: each lane's hit is the filtered single walk's with the
 /// same filter (a rejected leaf is passed, the lane goes on behind it), and
 /// each filter is asked about the same leaves in the same number.
 #[test]
@@ -91,11 +91,11 @@ fn filtered_packets_equal_the_filtered_single_walk() {
                     let mut filters: Vec<Reject> = chunk.iter().map(|&i| filter(i)).collect();
                     let mut hits = vec![None; chunk.len()];
                     let mut stats = vec![Stats::default(); chunk.len()];
-                    trace_packet_with_on(path, &tree, &lane_rays, &mut filters, &mut hits, &mut stats);
+                    packet_with_filters(path, &tree, &lane_rays, &mut filters, &mut hits, &mut stats);
                     for (j, &i) in chunk.iter().enumerate() {
                         let mut f = filter(i);
                         let mut s = Stats::default();
-                        let single = trace_with(&tree, &rays[i], &mut f, &mut s);
+                        let single = Query::new().stop(Stop::Filter(&mut f)).run(&tree, &rays[i], &mut s);
                         assert_eq!(hits[j], single, "depth {depth} {form:?} ray {i}: {:?}", rays[i]);
                         assert_eq!(stats[j], s, "depth {depth} {form:?} ray {i}: counters");
                         assert_eq!(
@@ -109,12 +109,12 @@ fn filtered_packets_equal_the_filtered_single_walk() {
                 let mut filters: Vec<Reject> = (0..rays.len()).map(filter).collect();
                 let mut hits = vec![None; rays.len()];
                 let mut stats = vec![Stats::default(); rays.len()];
-                trace_packet_with_on(path, &tree, &rays, &mut filters, &mut hits, &mut stats);
+                packet_with_filters(path, &tree, &rays, &mut filters, &mut hits, &mut stats);
                 assert!(rays.len() > PACKET_LANES);
                 for (i, ray) in rays.iter().enumerate() {
                     let mut f = filter(i);
                     let mut s = Stats::default();
-                    let single = trace_with(&tree, ray, &mut f, &mut s);
+                    let single = Query::new().stop(Stop::Filter(&mut f)).run(&tree, ray, &mut s);
                     assert_eq!(hits[i], single, "one call, depth {depth} {form:?} ray {i}: {ray:?}");
                     assert_eq!(stats[i], s, "one call, depth {depth} {form:?} ray {i}: counters");
                     assert_eq!(filters[i].asked, f.asked, "one call, ray {i}: leaves asked");

@@ -9,9 +9,14 @@ use octree_core::{
     BuildOptions, ChannelSpec, Form, NodeKind, NormalEncoding, Normals, Sphere, SurfaceEncoding, SurfaceFit, Surfaces,
     Tree, build,
 };
-use octree_trace::surface::{Refine, trace_surface};
+use octree_trace::surface::Refine;
 use octree_trace::testing::{SplitMix64, tree_from_leaves};
-use octree_trace::{IndexRay, Stats, WorldRay, trace, trace_with};
+use octree_trace::{IndexRay, Query, Stats, Stop, WorldRay, trace};
+
+/// The first hit on the surface planes: the surface query from the root.
+fn trace_surface(tree: &octree_core::Tree, ray: &IndexRay, stats: &mut Stats) -> Option<octree_trace::Hit> {
+    Query::new().surface(true).run(tree, ray, stats)
+}
 
 const BALL: Sphere = Sphere {
     centre: [0.05, -0.02, 0.01],
@@ -221,7 +226,11 @@ fn a_missed_plane_passes_to_the_leaf_behind() {
     let plain = trace(&tree, &ray, &mut st).unwrap();
     assert_eq!(plain.cell, at(3));
     let mut r = Refine::new(&tree, &ray).unwrap();
-    let h = trace_with(&tree, &ray, &mut r, &mut st).map(|h| r.apply(h)).unwrap();
+    let h = Query::new()
+        .stop(Stop::Filter(&mut r))
+        .run(&tree, &ray, &mut st)
+        .map(|h| r.apply(h))
+        .unwrap();
     assert_eq!(h.cell, at(6), "the first leaf's plane is missed");
     assert_eq!(r.rejected(), 1);
     let step = 2.0 * octree_core::surface::OFFSET_RANGE / 254.0;
@@ -240,4 +249,43 @@ fn a_missed_plane_passes_to_the_leaf_behind() {
     // Without the channel: the plain trace.
     tree.set_surface(None).unwrap();
     assert_eq!(trace_surface(&tree, &ray, &mut st), Some(plain));
+}
+
+/// The surface query in packets (`trace_packet` with `surface`) on every
+/// SIMD path this CPU has: each ray's hit (leaf, cell and refined `t`) and
+/// counters are its single surface query's, rays in front of the ball,
+/// grazing it and missing it mixed in one call (more than one run of the
+/// kernel's surface tests), and the same call on a tree without the channel
+/// is the plain trace's.
+#[test]
+fn surface_packets_equal_the_single_surface_query() {
+    let mut tree = ball_tree(7, NormalEncoding::Oct16);
+    let rays: Vec<IndexRay> = rays(4242, 1500)
+        .iter()
+        .map(|w| w.to_index(tree.frame()).unwrap())
+        .collect();
+    let mut refined = 0;
+    for on_planes in [true, false] {
+        if !on_planes {
+            tree.set_surface(None).unwrap();
+        }
+        for path in octree_trace::testing::simd_paths() {
+            let mut hits = vec![None; rays.len()];
+            let mut stats = vec![Stats::default(); rays.len()];
+            octree_trace::trace_packet(path, &tree, &rays, true, &mut hits, &mut stats);
+            for (i, r) in rays.iter().enumerate() {
+                let mut s = Stats::default();
+                let want = trace_surface(&tree, r, &mut s);
+                assert_eq!(hits[i], want, "{} ray {i} planes {on_planes}", path.name());
+                assert_eq!(stats[i], s, "{} ray {i}: counters", path.name());
+                if on_planes {
+                    let plain = trace(&tree, r, &mut Stats::default());
+                    refined += (want.map(|h| h.t) != plain.map(|h| h.t)) as usize;
+                } else {
+                    assert_eq!(want, trace(&tree, r, &mut Stats::default()));
+                }
+            }
+        }
+    }
+    assert!(refined > 500, "only {refined} hits refined");
 }

@@ -1,12 +1,12 @@
 //! The top levels of the tree as a dense grid, crossed by an exact integer
-//! line walk: [`TopGrid`] and [`trace_grid`].
+//! line walk: [`TopGrid`] and its walk (`Start::Grid` of a `Query`).
 //!
 //! Every primary ray pays for the top of the tree: on issue 12's iso512
 //! frame the root and the nodes at depths 1 to 3 are 48 % of the node
 //! visits (9.0 M of 18.8 M), each a full state byte (~180 instructions with
 //! the child loop), though there are only `8^3` boxes at depth 3. A [`TopGrid`] holds
 //! what lies at depth `D` (`D <= 4`: at most `16^3` cells) in one array, and
-//! [`trace_grid`] walks the ray's line through it cell by cell, in ray
+//! the walk follows the ray's line through it cell by cell, in ray
 //! order, with additions and comparisons only; at an occupied cell it takes
 //! the ray's segment in that cell's frame directly (no descent) and walks
 //! the tree below it with the one walk, so everything below depth `D` is the
@@ -138,8 +138,8 @@ use octree_core::{CellBox, Child, MAX_DEPTH, NodeKind, Tree};
 use super::entry::make_hit;
 use super::seg::Seg;
 use super::setup::Setup;
-use super::walk::{First, Mode, Walker, enter};
-use super::{E, E_LOG2, Filtered, LeafFilter, NO_CLIP, trace, trace_with};
+use super::walk::{Mode, Walker, enter};
+use super::{E, E_LOG2, NO_CLIP};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -175,7 +175,7 @@ enum Slot {
 
 /// What a tree holds at depth `D`, as a dense `2^D` grid: each cell's
 /// node, or the leaf that covers it, or nothing. Built once per tree
-/// (`16^3` cells at most: 4,096 slots of 24 bytes), it lets [`trace_grid`]
+/// (`16^3` cells at most: 4,096 slots of 24 bytes), it lets a query from `Start::Grid`
 /// start every ray below depth `D`. (A separate occupancy bitmap in front
 /// of the slots measured slower: 4,889 M against 4,850 M instructions for
 /// the iso512 frame, the slots fit the cache. The node slots carry their
@@ -268,31 +268,9 @@ impl<'t> TopGrid<'t> {
     }
 }
 
-/// [`super::trace`] of `grid`'s tree through `grid`: the same hit (leaf,
-/// cell, `t`); the node count is the walk's below the grid.
-pub fn trace_grid(grid: &TopGrid<'_>, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-    if ray.start().is_some() {
-        return trace(grid.tree, ray, stats);
-    }
-    grid_walk(grid, ray, First, stats)
-}
-
-/// As [`trace_grid`], the hit being the first leaf `filter` accepts
-/// ([`super::trace_with`]'s).
-pub fn trace_grid_with<F: LeafFilter + ?Sized>(
-    grid: &TopGrid<'_>,
-    ray: &IndexRay,
-    filter: &mut F,
-    stats: &mut Stats,
-) -> Option<Hit> {
-    if ray.start().is_some() {
-        return trace_with(grid.tree, ray, filter, stats);
-    }
-    grid_walk(grid, ray, Filtered(filter), stats)
-}
-
-/// The line walk through the grid; see the module doc.
-fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut Stats) -> Option<Hit> {
+/// The line walk through the grid (see the module doc), for a ray that
+/// starts outside the cube (`Start::Grid` walks the others from the root).
+pub(super) fn grid_walk<M: Mode>(grid: &TopGrid<'_>, ray: &IndexRay, mode: M, stats: &mut Stats) -> Option<Hit> {
     if ray.misses() {
         return None;
     }

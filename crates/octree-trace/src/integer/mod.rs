@@ -104,6 +104,7 @@ mod entry;
 mod grid;
 mod interval;
 mod packet;
+mod query;
 mod seg;
 mod setup;
 // The packet kernel's SIMD paths: the one module allowed `unsafe`.
@@ -118,9 +119,12 @@ mod lod;
 
 pub(crate) use entry::entry_t;
 use entry::make_hit;
-pub use grid::{GRID_MAX_DEPTH, TopGrid, trace_grid, trace_grid_with};
+pub use grid::{GRID_MAX_DEPTH, TopGrid};
 pub use lod::{Lod, LodHit, LodTarget, trace_lod};
-pub use packet::{PACKET_LANES, trace_packet, trace_packet_on, trace_packet_with, trace_packet_with_on};
+pub use packet::PACKET_LANES;
+#[cfg(feature = "reference")]
+pub(crate) use query::trace_packet_filtered;
+pub use query::{Query, Start, Stop, trace_packet};
 use seg::{ClipSeg, parent_seg};
 use setup::Setup;
 pub use simd::Simd;
@@ -174,36 +178,11 @@ impl<F: LeafFilter + ?Sized> Mode for Filtered<'_, F> {
     }
 }
 
-/// First leaf hit by `ray`. O(nodes visited), no allocation; never fails.
+/// First leaf hit by `ray` from the root: `Query::default().run(..)`
+/// ([`Query`]), the shorthand of the commonest query. O(nodes visited), no
+/// allocation; never fails.
 pub fn trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     from_root(tree, ray, First, None, stats)
-}
-
-/// As [`trace`], the hit being the first leaf `filter` accepts.
-pub fn trace_with<F: LeafFilter + ?Sized>(
-    tree: &Tree,
-    ray: &IndexRay,
-    filter: &mut F,
-    stats: &mut Stats,
-) -> Option<Hit> {
-    from_root(tree, ray, Filtered(filter), None, stats)
-}
-
-/// As [`trace`], also filling `path` with the branch to the hit (left with
-/// `len = 0` on a miss or a root-leaf hit).
-pub fn trace_path(tree: &Tree, ray: &IndexRay, path: &mut Path, stats: &mut Stats) -> Option<Hit> {
-    from_root(tree, ray, First, Some(path), stats)
-}
-
-/// As [`trace_path`], the hit being the first leaf `filter` accepts.
-pub fn trace_path_with<F: LeafFilter + ?Sized>(
-    tree: &Tree,
-    ray: &IndexRay,
-    filter: &mut F,
-    path: &mut Path,
-    stats: &mut Stats,
-) -> Option<Hit> {
-    from_root(tree, ray, Filtered(filter), Some(path), stats)
 }
 
 /// The walk from the root.
@@ -241,38 +220,6 @@ fn at_root(ray: &IndexRay) -> Option<(&'static Setup, ClipSeg, u8)> {
     (state != 0).then_some((setup, seg, state))
 }
 
-/// Trace only inside the subtree of `start.nodes[depth]` (cell
-/// `start.cells[depth]`), taking the ray's state for that box directly,
-/// without descending from the root: the restart of coherence at a fork
-/// node. `path` receives `start`'s first `depth` entries plus the branch
-/// found. Returns `None` when the ray hits nothing inside that subtree.
-///
-/// # Panics
-/// If `depth >= start.len`.
-pub fn trace_from(
-    tree: &Tree,
-    ray: &IndexRay,
-    start: &Path,
-    depth: usize,
-    path: &mut Path,
-    stats: &mut Stats,
-) -> Option<Hit> {
-    from_fork(tree, ray, First, start, depth, path, stats)
-}
-
-/// As [`trace_from`], the hit being the first leaf `filter` accepts.
-pub fn trace_from_with<F: LeafFilter + ?Sized>(
-    tree: &Tree,
-    ray: &IndexRay,
-    filter: &mut F,
-    start: &Path,
-    depth: usize,
-    path: &mut Path,
-    stats: &mut Stats,
-) -> Option<Hit> {
-    from_fork(tree, ray, Filtered(filter), start, depth, path, stats)
-}
-
 /// The walk from a fork node.
 fn from_fork<M: Mode>(
     tree: &Tree,
@@ -280,11 +227,13 @@ fn from_fork<M: Mode>(
     mode: M,
     start: &Path,
     depth: usize,
-    path: &mut Path,
+    mut path: Option<&mut Path>,
     stats: &mut Stats,
 ) -> Option<Hit> {
     assert!(depth < start.len as usize, "the fork depth lies on the path");
-    path.len = 0;
+    if let Some(p) = path.as_deref_mut() {
+        p.len = 0;
+    }
     if ray.misses() {
         return None;
     }
@@ -295,10 +244,12 @@ fn from_fork<M: Mode>(
     if state == 0 {
         return None;
     }
-    path.nodes[..depth].copy_from_slice(&start.nodes[..depth]);
-    path.cells[..depth].copy_from_slice(&start.cells[..depth]);
+    if let Some(p) = path.as_deref_mut() {
+        p.nodes[..depth].copy_from_slice(&start.nodes[..depth]);
+        p.cells[..depth].copy_from_slice(&start.cells[..depth]);
+    }
     let at = (start.nodes[depth], cell, depth);
-    run(tree, ray, setup, mode, at, &seg, state, Some(path), stats)
+    run(tree, ray, setup, mode, at, &seg, state, path, stats)
 }
 
 /// Walk below node `at.0` (cell `at.1`, depth `at.2`; its box lies at or
@@ -355,40 +306,24 @@ pub struct Resume<'a> {
     pub robust: usize,
 }
 
-/// The first hit of `ray` at or after a point `P` of it, for a caller who
-/// knows that no occupied leaf meets the ray before `P` (the exact
-/// schedule's certificate): the traversal resumes in the deepest box of
-/// `at`'s branch and walks outwards, at each depth only the children that
-/// come after the one holding `P` (the ones before it lie wholly before `P`,
-/// so they hold nothing on the ray). It never restarts and never falls back:
-/// when the deepest box holds nothing, its parent's later children follow,
-/// up to the root. Given the premise, the hit is [`trace`]'s hit.
-///
-/// # Panics
-/// If `at.nodes` is empty or `at.cells` differs from it in length.
-pub fn trace_resume(tree: &Tree, ray: &IndexRay, at: &Resume<'_>, stats: &mut Stats) -> Option<Hit> {
-    resume(tree, ray, First, at, stats)
-}
-
-/// As [`trace_resume`], the hit being the first leaf `filter` accepts (for
-/// the same premise: no leaf meets the ray before `P`).
-pub fn trace_resume_with<F: LeafFilter + ?Sized>(
+/// The walk from a resume point, outwards.
+fn resume<M: Mode>(
     tree: &Tree,
     ray: &IndexRay,
-    filter: &mut F,
+    mode: M,
     at: &Resume<'_>,
+    path: Option<&mut Path>,
     stats: &mut Stats,
 ) -> Option<Hit> {
-    resume(tree, ray, Filtered(filter), at, stats)
-}
-
-/// The walk from a resume point, outwards.
-fn resume<M: Mode>(tree: &Tree, ray: &IndexRay, mode: M, at: &Resume<'_>, stats: &mut Stats) -> Option<Hit> {
     let levels = at.nodes.len();
     assert!(
         levels > 0 && at.cells.len() == levels,
         "a resume branch has one node and box per depth"
     );
+    let mut path = path;
+    if let Some(p) = path.as_deref_mut() {
+        p.len = 0;
+    }
     if ray.misses() {
         return None;
     }
@@ -459,6 +394,19 @@ fn resume<M: Mode>(tree: &Tree, ray: &IndexRay, mode: M, at: &Resume<'_>, stats:
     stats.nodes_visited += w.visited;
     let (k, c) = found?;
     stats.leaves_tested += 1;
+    if let Some(p) = path {
+        // The resume branch down to the box the hit was found in, the
+        // walker's branch below it.
+        p.nodes[..=k].copy_from_slice(&at.nodes[..=k]);
+        p.cells[..=k].copy_from_slice(&at.cells[..=k]);
+        let mut cell = at.cells[k].child(c);
+        for j in k + 1..w.len {
+            p.nodes[j] = w.branch[j];
+            p.cells[j] = cell;
+            cell = cell.child(w.kids[j]);
+        }
+        p.len = w.len as u8;
+    }
     Some(make_hit(ray, w.leaf, w.kind, w.hit_cell(at.cells[k].child(c), k + 1)))
 }
 

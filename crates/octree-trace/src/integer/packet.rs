@@ -1,5 +1,5 @@
 //! The packet kernel: up to [`PACKET_LANES`] rays of one set-up (the path's
-//! [`Simd::lanes`]) walked down the tree together, each lane's integer
+//! [`crate::Simd::lanes`]) walked down the tree together, each lane's integer
 //! arithmetic done side by side in SIMD registers (`simd.rs` holds the AVX2 and AVX-512 forms of [`Wide`]; the
 //! portable form here is the same arithmetic one lane after another).
 //!
@@ -37,13 +37,13 @@
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
 use super::setup::{POPCOUNT, RANK_MIN, Setup, TAB_LEN, TRI_MASK};
-use super::simd::{self, Simd};
-use super::{BRANCH, E, LeafFilter, NO_CLIP, make_hit};
+
+use super::{BRANCH, E, NO_CLIP, make_hit};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
 /// The most rays one packet takes: 16 on the AVX-512 path, 8 on the others
-/// ([`Simd::lanes`]).
+/// ([`crate::Simd::lanes`]).
 pub const PACKET_LANES: usize = 16;
 
 /// A set of lanes, bit `l` for lane `l`.
@@ -365,74 +365,6 @@ impl Lanes for Plain {
     fn alone(&mut self, _: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
         super::trace(tree, ray, stats)
     }
-}
-
-/// One [`LeafFilter`] per ray.
-pub(super) struct Filters<'f, F>(&'f mut [F]);
-
-impl<F: LeafFilter> Lanes for Filters<'_, F> {
-    const TESTS_LEAVES: bool = true;
-    #[inline(always)]
-    fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
-        self.0[i].accept(leaf, kind, cell)
-    }
-    fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-        super::trace_with(tree, ray, &mut self.0[i], stats)
-    }
-}
-
-/// First hits of `rays`, each equal to [`super::trace`]'s for that ray (hit,
-/// cell, `t`), with each ray's counters added to `stats` as `trace` adds
-/// them. Rays are taken the path's lanes at a time (16 on AVX-512, else 8:
-/// [`Simd::lanes`]); those of a chunk that share a set-up (main
-/// axis and mirroring) and start outside the cube walk together. The
-/// kernel runs on the process's [`Simd`] path ([`Simd::active`]).
-///
-/// # Panics
-/// If `hits` or `stats` differ from `rays` in length.
-pub fn trace_packet(tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
-    trace_packet_on(Simd::active(), tree, rays, hits, stats);
-}
-
-/// As [`trace_packet`], on the path `simd`.
-///
-/// # Panics
-/// If this CPU lacks `simd` ([`Simd::available`]), or `hits` or `stats`
-/// differ from `rays` in length.
-pub fn trace_packet_on(simd: Simd, tree: &Tree, rays: &[IndexRay], hits: &mut [Option<Hit>], stats: &mut [Stats]) {
-    simd::packets(simd, tree, rays, &mut Plain, hits, stats);
-}
-
-/// As [`trace_packet`], each ray's hit being the first leaf its own filter
-/// (`filters[i]` for `rays[i]`) accepts: [`super::trace_with`]'s hit.
-///
-/// # Panics
-/// If `filters`, `hits` or `stats` differ from `rays` in length.
-pub fn trace_packet_with<F: LeafFilter>(
-    tree: &Tree,
-    rays: &[IndexRay],
-    filters: &mut [F],
-    hits: &mut [Option<Hit>],
-    stats: &mut [Stats],
-) {
-    trace_packet_with_on(Simd::active(), tree, rays, filters, hits, stats);
-}
-
-/// As [`trace_packet_with`], on the path `simd`.
-///
-/// # Panics
-/// If this CPU lacks `simd`, or `filters`, `hits` or `stats` differ from
-/// `rays` in length.
-pub fn trace_packet_with_on<F: LeafFilter>(
-    simd: Simd,
-    tree: &Tree,
-    rays: &[IndexRay],
-    filters: &mut [F],
-    hits: &mut [Option<Hit>],
-    stats: &mut [Stats],
-) {
-    assert_eq!(filters.len(), rays.len(), "one filter per ray");
-    simd::packets(simd, tree, rays, &mut Filters(filters), hits, stats);
 }
 
 /// One level of a packet's walk: the node (its index), the lanes' rays in

@@ -1,6 +1,6 @@
-//! The one walk: depth-first, front to back, below a node, for every entry
-//! point (`trace`, `trace_path`, `trace_from`, `trace_resume`, their
-//! filtered forms and `trace_lod`). What differs between them is a [`Mode`]:
+//! The one walk: depth-first, front to back, below a node, for every query
+//! (`query.rs`: from the root, a fork node or a resume point; first hit,
+//! leaf filter or surface test) and for `trace_lod`. What differs between them is a [`Mode`]:
 //! whether the walk carries each box's cell, whether it stops at a node
 //! (level of detail), and whether it takes a leaf as its hit or goes on
 //! behind it (a leaf filter, such as the sub-voxel surface test). The plain

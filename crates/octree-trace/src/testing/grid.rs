@@ -6,7 +6,7 @@
 
 use octree_core::Tree;
 
-use crate::{GRID_MAX_DEPTH, Hit, IndexRay, Stats, TopGrid, trace, trace_grid};
+use crate::{GRID_MAX_DEPTH, Hit, IndexRay, Query, Start, Stats, TopGrid, trace};
 
 /// The grid depth [`grid_trace`] uses for `ray`: spread over
 /// `0..=GRID_MAX_DEPTH` by the ray's points.
@@ -16,7 +16,7 @@ pub fn grid_depth_for(ray: &IndexRay) -> u8 {
     (h.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 61) as u8 % (GRID_MAX_DEPTH + 1)
 }
 
-/// [`crate::trace`] of `ray` through the grid walk ([`crate::trace_grid`]
+/// [`crate::trace`] of `ray` through the grid walk ([`Start::Grid`]
 /// on a grid of `tree` at [`grid_depth_for`]); returns its hit and adds its
 /// counters.
 ///
@@ -25,7 +25,7 @@ pub fn grid_depth_for(ray: &IndexRay) -> u8 {
 /// walk, which the caller's test reports).
 pub fn grid_trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
     let grid = TopGrid::new(tree, grid_depth_for(ray));
-    let hit = trace_grid(&grid, ray, stats);
+    let hit = Query::new().start(Start::Grid(&grid)).run(tree, ray, stats);
     let single = trace(tree, ray, &mut Stats::default());
     assert_eq!(
         hit,

@@ -1,5 +1,5 @@
 //! Packets around a ray under test: [`packet_trace`] traces a ray as one
-//! lane of a packet of eight ([`crate::trace_packet_on`]) on every SIMD
+//! lane of a packet ([`crate::trace_packet`]) on every SIMD
 //! path this CPU has and checks every lane against the single walk, so that
 //! every suite written against a [`TraceFn`] tests each path of the packet
 //! kernel too, lanes interacting.
@@ -7,7 +7,7 @@
 use octree_core::Tree;
 
 use super::SplitMix64;
-use crate::{Hit, IndexRay, ONE, PACKET_LANES, Simd, Stats, trace, trace_packet_on};
+use crate::{Hit, IndexRay, ONE, PACKET_LANES, Simd, Stats, trace, trace_packet};
 
 /// [`PACKET_LANES`] rays around `ray`, `ray` itself in lane `seed % PACKET_LANES`: the others are
 /// its line with both points shifted by a few ticks up to a few units
@@ -57,7 +57,7 @@ pub fn packet_trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hi
     for path in simd_paths() {
         let mut hits = [None; PACKET_LANES];
         let mut got = [Stats::default(); PACKET_LANES];
-        trace_packet_on(path, tree, &lanes, &mut hits, &mut got);
+        trace_packet(path, tree, &lanes, false, &mut hits, &mut got);
         for l in 0..PACKET_LANES {
             assert!(
                 hits[l] == single[l] && got[l] == want[l],
@@ -73,4 +73,23 @@ pub fn packet_trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hi
     stats.nodes_visited += want[me].nodes_visited;
     stats.leaves_tested += want[me].leaves_tested;
     single[me]
+}
+
+/// [`crate::trace_packet`] with one filter per ray (`filters[i]` for
+/// `rays[i]`) instead of the surface test: each hit the first leaf its own
+/// filter accepts, so tests can prove the kernel's leaf tests with filters
+/// of their own (the public packet call's only filter is the surface test).
+///
+/// # Panics
+/// If this CPU lacks `simd`, or `filters`, `hits` or `stats` differ from
+/// `rays` in length.
+pub fn packet_with_filters<F: crate::LeafFilter>(
+    simd: Simd,
+    tree: &Tree,
+    rays: &[IndexRay],
+    filters: &mut [F],
+    hits: &mut [Option<Hit>],
+    stats: &mut [Stats],
+) {
+    crate::integer::trace_packet_filtered(simd, tree, rays, filters, hits, stats);
 }
