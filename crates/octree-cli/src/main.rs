@@ -1,6 +1,6 @@
 //! # octree-cli
 //!
-//! The `octree` command (DESIGN.md section 3): `render`, `build`, `info`,
+//! The `octree` command (each subcommand's `--help` is its contract): `render`, `build`, `info`,
 //! `trace`, `export-leaves`, `csg`, `partition` and `view` (a window). `trace` and `export-leaves` print the
 //! line formats that black-box exactness checks rely on; they must not
 //! change.

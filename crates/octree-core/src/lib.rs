@@ -6,7 +6,7 @@
 //! built only when a scene asks for them, a builder from any [`Solid`], and
 //! the checked, compressed `.oct` file format.
 //!
-//! Conventions (DESIGN.md section 2): the root is `[0, 2^14)^3`; a cell at
+//! Conventions: the root is `[0, 2^14)^3`; a cell at
 //! depth `d` has edge `2^(14 - d)` and is half-open on every axis; child
 //! index = `x<<2 | y<<1 | z`. "Depth" counts down from the root (0 = root,
 //! 14 = unit voxels). Where the builder and the tree speak of "levels" they

@@ -1,4 +1,4 @@
-//! Watertightness (DESIGN 6, HARD-CASES 2.8): walls (4 x 4 leaves), quads
+//! Watertightness (HARD-CASES 2.8): walls (4 x 4 leaves), quads
 //! (four leaves around an edge) and 2 x 2 x 2 blocks at depths 10 and 14,
 //! at a generic spot and straddling the root mid-planes; rays through every
 //! shared edge and corner point, including rays lying in the shared faces,

@@ -63,8 +63,8 @@
 //! between them (e.g. children 2 and 4, a line through `x = y = h` with
 //! slope +1 in `xy`), owns only points of the other two cells
 //! (`reference::tests::diagonal_pair_lets_the_perpendicular_ray_through_their_edge`).
-//! DESIGN.md asks for edge watertightness too; only closed cells with a tie
-//! rule give it, and they make the crossed set at a corner non-chains (all 8
+//! Watertightness at edges as well would take closed cells with a tie
+//! rule, and they make the crossed set at a corner non-chains (all 8
 //! children on the main diagonal), so this is a documented limit, not a bug.
 //! Ties need no breaking beyond this: a ray through an edge or a corner
 //! visits, in order, the cells that own the points it passes.

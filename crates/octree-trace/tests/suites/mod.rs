@@ -414,7 +414,7 @@ fn compare_cells(
 }
 
 // ---------------------------------------------------------------------------
-// Watertightness (HARD-CASES 2.8, DESIGN 6).
+// Watertightness (HARD-CASES 2.8).
 
 /// A wall, quad or block of leaves and the points where rays must not leak.
 pub struct Tight {
