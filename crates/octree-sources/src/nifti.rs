@@ -1,5 +1,5 @@
-//! Volumes from NIfTI-1 files (`.nii`, `.nii.gz`, through the `nifti` crate)
-//! and from raw files whose layout the caller gives.
+//! Volumes from NIfTI-1 files (`.nii`, and `.nii.gz` through `flate2`; the
+//! header is read here, field by field) and from raw files whose layout the caller gives.
 //!
 //! Both give a [`Grid`] of `f32` samples, x fastest, at the origin with the
 //! voxel spacing as grid spacing (NIfTI: `pixdim[1..=3]`, `scl_slope` and

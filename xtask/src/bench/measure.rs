@@ -49,7 +49,10 @@ pub const COLUMNS: [(&str, &str); 7] = [
     ("linear", "paper 5.1, references 4 apart in each row"),
     ("area", "paper 5.2, 5x5 blocks"),
     ("area+colour", "area with colour coherence (paper 5.3)"),
-    ("exact", "area references, restarts accepted only when provably exact"),
+    (
+        "exact",
+        "cones prove the space before each block empty; rays resume behind it (SIMD paths: packets); equals full",
+    ),
     ("direct", "back-to-front direct renderer (serial)"),
     (
         "float",

@@ -45,8 +45,12 @@
 //! - `state`: the state byte (fast path and direct test); `interval`: the
 //!   rational parameter intervals of the direct test;
 //! - `walk`: the one walk, generic over a `Mode` (first hit, leaf filter,
-//!   level of detail); this file: the entry points, which set the walk up at
-//!   the root, at a fork node or at a resume point;
+//!   level of detail); this file: the walk set up at the root, at a fork
+//!   node or at a resume point; `query`: the one entry point (`Query`,
+//!   `trace_packet`) over them, the surface test's refinement inside;
+//! - `grid`: the top of the tree as a dense grid, crossed by an exact line
+//!   walk; `packet`: the packet kernel, generic over its lanes' arithmetic,
+//!   and `simd`: its AVX2 and AVX-512 forms and their run-time choice;
 //! - `entry`: the hit's ray parameter (the only rounding); `lod`: the
 //!   level-of-detail mode.
 //!
