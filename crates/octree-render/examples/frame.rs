@@ -5,7 +5,7 @@
 //! `(Ir(REPS=n) - Ir(REPS=0)) / (n * width * height)`.
 //! Usage: `REPS=2 cargo run --release -p octree-render --example frame TREE.oct [full|exact|trace|rays|effective] [WIDTH HEIGHT]`
 //! (`trace`: the traversal alone, the rays made first, on `OCTANT_SIMD`'s path;
-//! `rays`: only the pixel rays, made and not traced, timed alone;
+//! `rays`: only the pixel rays, made and not traced, timed alone, on `OCTANT_SIMD`'s path;
 //! `effective`: only the effective-ray count)
 //! (`SURFACE=1` for hits on the tree's surface planes; `BLOCK=n` for the exact schedule with `n x n` blocks instead of
 //! `EXACT_BLOCK`; `CAM=ex,ey,ez,tx,ty,tz,fov` for another camera, z up; the default is
@@ -111,23 +111,41 @@ fn main() {
     }
     if which == "rays" {
         // The pixel rays alone (made, not traced), one thread: the frame's
-        // ray set-up.
+        // ray set-up, a row at a time through the fan on `OCTANT_SIMD`'s
+        // path as the packet schedules make them (one at a time,
+        // `pixel_ray`, on the scalar path).
         let (ctx, tile) = whole_image(&tree, &cam, &sh);
+        let simd = octree_trace::Simd::active();
         let mut best = f64::INFINITY;
         let mut sum = 0i64;
+        let (mut fan, mut out) = (octree_render::FanBuffers::default(), Vec::new());
         for _ in 0..reps {
             let t0 = std::time::Instant::now();
             let rays = ctx.tile_rays(tile);
             for py in 0..h {
-                for px in 0..w {
-                    if let Some(r) = rays.pixel_ray(px, py).index {
+                if simd == octree_trace::Simd::Scalar {
+                    for px in 0..w {
+                        if let Some(r) = rays.pixel_ray(px, py).index {
+                            sum = sum.wrapping_add(r.planes().0[0]);
+                        }
+                    }
+                    continue;
+                }
+                let row: Vec<(u32, u32)> = (0..w).map(|px| (px, py)).collect();
+                out.clear();
+                rays.pixel_rays_into(simd, &row, &mut fan, &mut out);
+                for r in &out {
+                    if let Some(r) = r.ray.index {
                         sum = sum.wrapping_add(r.planes().0[0]);
                     }
                 }
             }
             best = best.min(t0.elapsed().as_secs_f64());
         }
-        println!("rays {w}x{h}: best {best:.4} s of {reps} (checksum {sum})");
+        println!(
+            "rays {w}x{h} {}: best {best:.4} s of {reps} (checksum {sum})",
+            simd.name()
+        );
         return;
     }
     let mut best = f64::INFINITY;

@@ -59,7 +59,7 @@ pub use render::{
     FrameStats, RenderOptions, RenderProgress, RenderedFrame, count_effective, render, render_with_progress,
 };
 pub use schedule::{
-    FrameContext, FullSchedule, MISS, PacketBuffers, Pixel, PixelRay, PixelResult, Provenance, Schedule, Tile, TileOut,
-    TileRays, TileStats, TraceOrigin,
+    FanBuffers, FrameContext, FullSchedule, MISS, PacketBuffers, Pixel, PixelRay, PixelResult, Provenance, Schedule,
+    Tile, TileOut, TileRays, TileStats, TraceOrigin,
 };
 pub use shade::{Lighting, Shading, entry_face_normal};

@@ -620,6 +620,15 @@ fn meets_cube(o: [f64; 3], d: [f64; 3]) -> bool {
     slab_entry(o, d, [0.0; 3], [ROOT_EDGE as f64; 3]).is_some()
 }
 
+/// What [`TileRays::pixel_rays_into`] hands the fan of rays, kept between
+/// calls so that a tile allocates it once.
+#[derive(Default)]
+pub struct FanBuffers {
+    dirs: Vec<[f64; 3]>,
+    units: Vec<[f64; 3]>,
+    rays: Vec<Result<IndexRay, octree_trace::RayError>>,
+}
+
 /// What [`FrameContext::trace_packets_into`] hands the packet kernel, kept
 /// between calls so that a tile allocates it once.
 #[derive(Default)]
@@ -659,6 +668,38 @@ impl TileRays<'_> {
         PixelRay {
             world,
             index: IndexRay::from_float(self.eye, dir).ok(),
+        }
+    }
+
+    /// [`TileRays::pixel_ray`] of each pixel of `pixels` (of the tile), in
+    /// order, made [`octree_trace::fan::FAN_LANES`] at a time on the path
+    /// `simd` (`octree_trace::fan`): the same rays bit for bit, their
+    /// divisions and square roots side by side. Each ray is appended to
+    /// `out` as an untraced [`PixelResult`].
+    pub fn pixel_rays_into(&self, simd: Simd, pixels: &[(u32, u32)], fan: &mut FanBuffers, out: &mut Vec<PixelResult>) {
+        fan.dirs.clear();
+        for &(px, py) in pixels {
+            let col = self.cols[(px - self.x0) as usize];
+            let sy = self.rows[(py - self.y0) as usize];
+            fan.dirs.push(self.camera.unnormalised_at_column(col, sy).to_array());
+        }
+        let n = pixels.len();
+        fan.units.clear();
+        fan.units.resize(n, [0.0; 3]);
+        fan.rays.clear();
+        fan.rays.resize(n, Err(octree_trace::RayError::ZeroDirection));
+        octree_trace::fan::fan(
+            simd,
+            self.eye,
+            self.frame.scale(),
+            &fan.dirs,
+            &mut fan.units,
+            &mut fan.rays,
+        );
+        let eye = self.camera.eye();
+        for (u, r) in fan.units.iter().zip(&fan.rays) {
+            let world = WorldRay::new(eye, *u).expect("camera invariants give a finite eye and a unit direction");
+            out.push(PixelResult::untraced(PixelRay { world, index: r.ok() }));
         }
     }
 
@@ -749,7 +790,7 @@ pub(crate) fn trace_in_packets<'a>(
 ) {
     let [x0, y0, x1, y1] = area;
     let (pw, ph) = (PACKET_W, (ctx.simd().lanes() / PACKET_W as usize) as u32);
-    let PacketScratch { at, res, buf } = scratch;
+    let PacketScratch { at, res, buf, fan } = scratch;
     for by in (y0..y1).step_by(ph as usize) {
         at.clear();
         res.clear();
@@ -757,10 +798,10 @@ pub(crate) fn trace_in_packets<'a>(
             for py in by..(by + ph).min(y1) {
                 for px in bx..(bx + pw).min(x1) {
                     at.push((px, py));
-                    res.push(PixelResult::untraced(rays.pixel_ray(px, py)));
                 }
             }
         }
+        rays.pixel_rays_into(ctx.simd(), at, fan, res);
         ctx.trace_packets_into(res, buf);
         for (r, &(px, py)) in res.iter().zip(at.iter()) {
             out.put(ctx, px, py, r, Provenance::Traced);
@@ -775,6 +816,7 @@ pub(crate) struct PacketScratch {
     at: Vec<(u32, u32)>,
     res: Vec<PixelResult>,
     buf: PacketBuffers,
+    fan: FanBuffers,
 }
 
 /// A packet's width in pixels in full tracing; its height is the path's

@@ -95,3 +95,62 @@ fn every_path_renders_the_scalar_frame() {
         }
     }
 }
+
+/// The pixel rays full tracing makes a fan at a time
+/// (`TileRays::pixel_rays_into`, on every SIMD path) are `pixel_ray`'s bit
+/// for bit: world origin and direction, the integer ray's points, start,
+/// octant and miss flag; for cameras outside the cube, inside it and on a
+/// main axis, in a tile whose pixel count leaves a partial fan.
+#[test]
+fn fan_rays_equal_pixel_rays_bit_for_bit() {
+    let tree = scene(false);
+    let sh = Shading::default();
+    let cams = [
+        Camera::new([6.0, 4.0, 7.0], [0.0, 0.3, 0.0], [0.0, 1.0, 0.0], 50.0, 37, 23).unwrap(),
+        Camera::new([0.1, 0.4, 0.2], [1.0, 0.2, -0.5], [0.0, 1.0, 0.0], 90.0, 37, 23).unwrap(),
+        Camera::new([0.0, 9.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 30.0, 37, 23).unwrap(),
+    ];
+    let bits = |r: &octree_render::PixelRay| {
+        let w = (r.world.origin().map(f64::to_bits), r.world.dir().map(f64::to_bits));
+        let i = r.index.map(|i| {
+            (
+                i.main(),
+                i.octant(),
+                i.planes(),
+                i.start(),
+                i.misses(),
+                i.origin().map(f64::to_bits),
+                i.dir().map(f64::to_bits),
+            )
+        });
+        (w, i)
+    };
+    for cam in &cams {
+        let ctx = FrameContext::new(&tree, cam, &sh);
+        let tile = Tile {
+            x0: 0,
+            y0: 0,
+            width: cam.width(),
+            height: cam.height(),
+        };
+        let rays = ctx.tile_rays(tile);
+        let pixels: Vec<(u32, u32)> = (0..cam.height())
+            .flat_map(|y| (0..cam.width()).map(move |x| (x, y)))
+            .collect();
+        assert_ne!(pixels.len() % octree_trace::fan::FAN_LANES, 0);
+        for simd in Simd::ALL.into_iter().filter(|s| s.available()) {
+            let mut out = Vec::new();
+            rays.pixel_rays_into(simd, &pixels, &mut Default::default(), &mut out);
+            assert_eq!(out.len(), pixels.len());
+            for (r, &(x, y)) in out.iter().zip(&pixels) {
+                assert_eq!(
+                    bits(&r.ray),
+                    bits(&rays.pixel_ray(x, y)),
+                    "{} pixel ({x}, {y})",
+                    simd.name()
+                );
+                assert!(r.hit.is_none());
+            }
+        }
+    }
+}

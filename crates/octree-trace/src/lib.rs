@@ -30,6 +30,7 @@
 // (`integer::simd`), which allows it for its intrinsics.
 #![deny(unsafe_code)]
 
+pub mod fan;
 pub mod float;
 pub mod hit;
 pub mod integer;

@@ -280,7 +280,7 @@ impl IndexRay {
     }
 
     #[inline]
-    fn in_range(&self) -> bool {
+    pub(crate) fn in_range(&self) -> bool {
         let ok = |c: i64| (-ROOT_TICKS..=2 * ROOT_TICKS).contains(&c);
         ok(self.lower[0]) & ok(self.lower[1]) & ok(self.upper[0]) & ok(self.upper[1])
     }
@@ -337,7 +337,7 @@ impl IndexRay {
 /// Slack, integer units, by which the cube is widened when deciding that a
 /// ray's start can be dropped: far more than the fixed-point line's offset
 /// from the float line (half a tick, 2^-15 units).
-const START_SLACK: f64 = 1e-3;
+pub(crate) const START_SLACK: f64 = 1e-3;
 
 /// Whether the line `o + t d` meets the cube `[-slack, 2^14 + slack]^3` at
 /// some `t <= 0` (behind or at its origin).

@@ -132,6 +132,7 @@ pub use query::{Query, Start, Stop, trace_packet};
 use seg::{ClipSeg, parent_seg};
 use setup::Setup;
 pub use simd::Simd;
+pub(crate) use simd::fan_on;
 use walk::{First, Mode, Walker};
 
 /// Edge of every box in its local frame, ticks.

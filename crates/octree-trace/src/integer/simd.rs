@@ -28,7 +28,7 @@ use std::sync::OnceLock;
 use octree_core::Tree;
 
 use super::packet::{Lanes, Portable, Wide, packets as kernel};
-use crate::ray::IndexRay;
+use crate::ray::{IndexRay, RayError};
 use crate::{Hit, Stats};
 
 /// A path of the packet kernel.
@@ -136,6 +136,30 @@ impl Simd {
     }
 }
 
+/// [`crate::fan::fan`] on path `simd`: the portable lanes, compiled with the
+/// path's instructions.
+pub(crate) fn fan_on(
+    simd: Simd,
+    eye: [f64; 3],
+    scale: f64,
+    dirs: &[[f64; 3]],
+    units: &mut [[f64; 3]],
+    rays: &mut [Result<IndexRay, RayError>],
+) {
+    assert!(simd.available(), "this CPU lacks the {} path", simd.name());
+    match simd {
+        Simd::Scalar => crate::fan::fan_portable(eye, scale, dirs, units, rays),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX2 (checked above).
+        Simd::Avx2 => unsafe { x86::fan_avx2(eye, scale, dirs, units, rays) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX-512 F, DQ, BW, VL and VBMI (checked above).
+        Simd::Avx512 => unsafe { x86::fan_avx512(eye, scale, dirs, units, rays) },
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => unreachable!("only x86-64 has SIMD paths"),
+    }
+}
+
 /// The kernel on path `simd`.
 ///
 /// # Panics
@@ -172,8 +196,38 @@ mod x86 {
     use super::super::packet::{Bytes, Mask, PACKET_LANES, rank};
     use super::super::setup::{Setup, TAB_LEN, TRI_MASK};
     use super::{Lanes, Wide, kernel};
-    use crate::ray::IndexRay;
+    use crate::ray::{IndexRay, RayError};
     use crate::{Hit, Stats};
+
+    /// The fan of pixel rays with AVX2.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn fan_avx2(
+        eye: [f64; 3],
+        scale: f64,
+        dirs: &[[f64; 3]],
+        units: &mut [[f64; 3]],
+        rays: &mut [Result<IndexRay, RayError>],
+    ) {
+        crate::fan::fan_portable(eye, scale, dirs, units, rays);
+    }
+
+    /// The fan of pixel rays with AVX-512.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512 F, DQ, BW, VL and VBMI.
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl,avx512vbmi")]
+    pub(super) unsafe fn fan_avx512(
+        eye: [f64; 3],
+        scale: f64,
+        dirs: &[[f64; 3]],
+        units: &mut [[f64; 3]],
+        rays: &mut [Result<IndexRay, RayError>],
+    ) {
+        crate::fan::fan_portable(eye, scale, dirs, units, rays);
+    }
 
     /// The kernel with AVX2.
     ///
