@@ -12,7 +12,9 @@
 //! without AVX-512) down the tree together, each lane's integer state in
 //! SIMD registers and each ray's own answer (`trace_packet`: the query
 //! from the root for many rays; its paths, AVX-512,
-//! AVX2 and a portable form, chosen at run time: `Simd`), the sub-voxel surface test as a leaf
+//! AVX2 and a portable form, chosen at run time: `Simd`), a fan of pixel
+//! rays from one eye made eight at a time on the same paths (`fan`, the
+//! same rays bit for bit as one at a time), the sub-voxel surface test as a leaf
 //! filter (`surface`, float, on the exact walk's candidate leaves), a float
 //! parametric traversal as the classic baseline, and an exact brute-force
 //! reference for tests (feature `reference`).
