@@ -349,6 +349,21 @@ pub(super) trait Lanes {
     /// Whether ray `i` (its index in the call's `rays`) takes `leaf` (in
     /// `cell`) as its hit.
     fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool;
+    /// The lanes of `crossing` (lane `l` holds ray `base + l`) that take
+    /// `leaf`; by default each lane's [`Lanes::accept`] in turn.
+    #[inline(always)]
+    fn accept_lanes(&mut self, base: usize, crossing: Mask, leaf: u32, kind: NodeKind, cell: CellBox) -> Mask {
+        let mut taken = crossing;
+        let mut m = crossing;
+        while m != 0 {
+            let l = m.trailing_zeros() as usize;
+            m &= m - 1;
+            if !self.accept(base + l, leaf, kind, cell) {
+                taken &= !(1 << l);
+            }
+        }
+        taken
+    }
     /// The single walk for ray `i`, which the packet does not take.
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit>;
 }
@@ -569,18 +584,11 @@ fn walk<V: Wide, L: Lanes>(
         let bit = 1u8 << c;
         if n.leaf_mask() & bit != 0 {
             if let Child::Leaf { leaf, kind } = n.child(c) {
-                let mut taken = crossing;
-                if L::TESTS_LEAVES {
-                    let cc = lv.cell.child(c);
-                    let mut m = crossing;
-                    while m != 0 {
-                        let l = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        if !lanes.accept(base + l, leaf, kind, cc) {
-                            taken &= !(1 << l);
-                        }
-                    }
-                }
+                let taken = if L::TESTS_LEAVES {
+                    lanes.accept_lanes(base, crossing, leaf, kind, lv.cell.child(c))
+                } else {
+                    crossing
+                };
                 path[sp] = c;
                 let mut m = taken;
                 while m != 0 {

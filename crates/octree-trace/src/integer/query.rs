@@ -12,10 +12,10 @@
 
 use octree_core::{CellBox, NodeKind, Tree};
 
-use super::packet::{Lanes, Plain};
+use super::packet::{Lanes, Mask, Plain};
 use super::walk::First;
 use super::{Filtered, LeafFilter, Resume, TopGrid, simd};
-use crate::surface::Refine;
+use crate::surface::{RUN, Refine, Run};
 use crate::{Hit, IndexRay, Path, Simd, Stats};
 
 /// Where a walk starts.
@@ -158,11 +158,6 @@ fn walk<M: super::walk::Mode>(
     }
 }
 
-/// Rays per call of the kernel when each ray carries a surface test: a
-/// multiple of every path's lanes, so the packets are the ones a single
-/// call forms.
-const SURFACE_RUN: usize = 64;
-
 /// First hits of `rays` from the root ([`Query`] with [`Start::Root`] and
 /// [`Stop::FirstLeaf`], or [`Stop::Surface`] when `surface`), on the packet
 /// kernel's path `simd`: each ray's hit (leaf, cell, `t`) and counters equal
@@ -190,36 +185,35 @@ pub fn trace_packet(
         simd::packets(simd, tree, rays, &mut Plain, hits, stats);
         return;
     }
-    for ((rays, hits), stats) in rays
-        .chunks(SURFACE_RUN)
-        .zip(hits.chunks_mut(SURFACE_RUN))
-        .zip(stats.chunks_mut(SURFACE_RUN))
-    {
-        let mut lanes = Surfaces(std::array::from_fn(|i| rays.get(i).and_then(|r| Refine::new(tree, r))));
+    for ((rays, hits), stats) in rays.chunks(RUN).zip(hits.chunks_mut(RUN)).zip(stats.chunks_mut(RUN)) {
+        let mut lanes = Surfaces(Run::new(tree, rays).expect("the tree has the channel"));
         simd::packets(simd, tree, rays, &mut lanes, hits, stats);
-        for (h, r) in hits.iter_mut().zip(&lanes.0) {
-            if let (Some(hit), Some(r)) = (*h, r) {
-                *h = Some(r.apply(hit));
+        for (h, t) in hits.iter_mut().zip(&lanes.0.t) {
+            if let (Some(hit), Some(t)) = (h.as_mut(), t) {
+                hit.t = *t;
             }
         }
     }
 }
 
-/// The surface tests of one run of rays, one per ray.
-struct Surfaces<'t>([Option<Refine<'t>>; SURFACE_RUN]);
+/// The surface tests of one run of rays (a multiple of every path's lanes,
+/// so the packets are the ones a single call forms), the test of a leaf run
+/// for a packet's lanes side by side.
+struct Surfaces<'t>(Run<'t>);
 
 impl Lanes for Surfaces<'_> {
     const TESTS_LEAVES: bool = true;
     #[inline(always)]
     fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
-        self.0[i].as_mut().is_none_or(|r| r.accept(leaf, kind, cell))
+        self.0.lane(i).accept(leaf, kind, cell)
+    }
+    #[inline(always)]
+    fn accept_lanes(&mut self, base: usize, crossing: Mask, leaf: u32, _kind: NodeKind, cell: CellBox) -> Mask {
+        self.0.accept_lanes(base, crossing as u32, leaf, cell) as Mask
     }
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-        match self.0[i].as_mut() {
-            None => super::from_root(tree, ray, First, None, stats),
-            // Not applied here: the caller applies every lane's refinement.
-            Some(r) => super::from_root(tree, ray, Filtered(r), None, stats),
-        }
+        // Not applied here: the caller applies every ray's refinement.
+        super::from_root(tree, ray, Filtered(&mut self.0.lane(i)), None, stats)
     }
 }
 
