@@ -80,9 +80,16 @@ fn pack(i: [u64; 3]) -> u64 {
 
 /// Read a LAS or LAZ file (told apart by the header, not the name).
 ///
+/// Before the `las` crate reads anything, the header's declared sizes are
+/// checked against the file (`check_layout`): a file cannot make a decoder
+/// allocate what it merely declares, and a decoder that panics on what is
+/// left is reported as a broken file, never a crash.
+///
 /// # Errors
 /// `Io` naming the file; `Format` for a header or point record the `las`
-/// crate refuses (truncated, garbage, a bad point format); `Options` for a
+/// crate refuses (truncated, garbage, a bad point format) or a declared size
+/// the file cannot hold (named with its value); `Truncated` for fewer point
+/// records than the header declares; `Options` for a
 /// depth outside 1..=14 or more than [`MAX_POINTS`] kept; `Empty` when no
 /// point is left after the class and box filters (the message gives the
 /// file's bounds and the classes present).
@@ -96,6 +103,24 @@ pub fn read_las(path: impl AsRef<Path>, opts: &CloudOptions) -> Result<(PointClo
             octree_core::MAX_DEPTH
         ))));
     }
+    let layout = check_layout(path).map_err(err)?;
+    // The checks above keep the crates from allocating what the file merely
+    // declares; a panic inside them is still caught here, as a last line,
+    // and reported as a broken file.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_points(path, opts, layout))).unwrap_or_else(|_| {
+        Err(err(ErrorKind::Format(
+            "the LAS/LAZ decoder failed on this file's contents".into(),
+        )))
+    })
+}
+
+/// Bytes of point records one batch of [`read_points`] may hold: a record
+/// length the file declares can make a batch of 2^16 points 4 GiB.
+const BATCH_BYTES: usize = 64 << 20;
+
+/// [`read_las`] after [`check_layout`].
+fn read_points(path: &Path, opts: &CloudOptions, layout: Layout) -> Result<(PointCloud, CloudStats), Error> {
+    let err = |k| Error::file(path, k);
     let file = std::fs::File::open(path).map_err(|e| err(ErrorKind::Io(e)))?;
     let mut reader = las::Reader::new(std::io::BufReader::new(file))
         .map_err(|e| err(ErrorKind::Format(format!("LAS header: {e}"))))?;
@@ -108,7 +133,7 @@ pub fn read_las(path: impl AsRef<Path>, opts: &CloudOptions) -> Result<(PointClo
     let mut batch = las::PointDataBuilder::new().for_header(&header).build();
     loop {
         let n = reader
-            .fill_points(1 << 16, &mut batch)
+            .fill_points((BATCH_BYTES / layout.record_len).clamp(1, 1 << 16) as u64, &mut batch)
             .map_err(|e| err(ErrorKind::Format(format!("point {read}: {e}"))))?;
         if n == 0 {
             break;
@@ -173,6 +198,166 @@ pub fn read_las(path: impl AsRef<Path>, opts: &CloudOptions) -> Result<(PointClo
             rgb,
         },
     ))
+}
+
+/// What [`check_layout`] read of a file's header.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    record_len: usize,
+}
+
+/// Little-endian integers of `b` at `at`, `None` past its end.
+fn le(b: &[u8], at: usize, n: usize) -> Option<u64> {
+    let s = b.get(at..at.checked_add(n)?)?;
+    Some(s.iter().rev().fold(0u64, |v, &x| v << 8 | x as u64))
+}
+
+/// The LASzip item types' record sizes (the LASzip specification's items
+/// 6 to 13); type 0, extra bytes, may have any size.
+fn laszip_item_size(kind: u64) -> Option<u64> {
+    match kind {
+        6 => Some(20),
+        7 => Some(8),
+        8 | 11 => Some(6),
+        9 | 13 => Some(29),
+        10 => Some(30),
+        12 => Some(8),
+        _ => None,
+    }
+}
+
+/// The LAS header's layout checked against the file itself before any
+/// reader allocates what it declares: the header, the variable-length
+/// records and the point data lie inside the file; uncompressed point
+/// records fit in the bytes after the header; a LAZ file's LASzip items add
+/// up to the record length with each item its type's size; its chunk table
+/// claims no more chunks than there are points or bytes. Each failure is an
+/// error that names the field and its value.
+fn check_layout(path: &Path) -> Result<Layout, ErrorKind> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).map_err(ErrorKind::Io)?;
+    let len = f.metadata().map_err(ErrorKind::Io)?.len();
+    let bad = |m: String| ErrorKind::Format(m);
+    let cut = |what: String| ErrorKind::Truncated { what };
+    let mut head = vec![0u8; len.min(375) as usize];
+    f.read_exact(&mut head).map_err(ErrorKind::Io)?;
+    if head.len() < 227 || &head[..4] != b"LASF" {
+        return Err(bad(format!(
+            "not a LAS file (it has {len} bytes and no 227-byte LAS header)"
+        )));
+    }
+    let header_size = le(&head, 94, 2).unwrap_or(0);
+    let data_at = le(&head, 96, 4).unwrap_or(0);
+    let n_vlrs = le(&head, 100, 4).unwrap_or(0);
+    let format = le(&head, 104, 1).unwrap_or(0);
+    let record_len = le(&head, 105, 2).unwrap_or(0);
+    let minor = le(&head, 25, 1).unwrap_or(0);
+    let legacy_points = le(&head, 107, 4).unwrap_or(0);
+    let points = if minor >= 4 && head.len() >= 255 {
+        le(&head, 247, 8).unwrap_or(0).max(legacy_points)
+    } else {
+        legacy_points
+    };
+    if header_size < 227 || header_size > data_at || data_at > len {
+        return Err(bad(format!(
+            "header size {header_size} and offset to point data {data_at} do not fit a file of {len} bytes"
+        )));
+    }
+    let compressed = format & 0xC0 != 0;
+    // The smallest record of each point format (0-10) of the LAS 1.4
+    // specification.
+    const MIN_RECORD: [u64; 11] = [20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67];
+    let base = (format & 0x3F) as usize;
+    let min = MIN_RECORD
+        .get(base)
+        .copied()
+        .ok_or_else(|| bad(format!("point data format {base} is not one of 0 to 10")))?;
+    if record_len < min {
+        return Err(bad(format!(
+            "point record length {record_len} is below format {base}'s {min} bytes"
+        )));
+    }
+    if !compressed {
+        let need = (points as u128) * record_len as u128;
+        if need > (len - data_at) as u128 {
+            return Err(cut(format!(
+                "point records: the header says {points} points of {record_len} bytes ({need} bytes), the file holds {} bytes after its header",
+                len - data_at
+            )));
+        }
+        return Ok(Layout {
+            record_len: record_len as usize,
+        });
+    }
+    // The variable-length records, for the LASzip one.
+    let mut vlrs = vec![0u8; (data_at - header_size).min(64 << 20) as usize];
+    f.seek(SeekFrom::Start(header_size)).map_err(ErrorKind::Io)?;
+    f.read_exact(&mut vlrs).map_err(ErrorKind::Io)?;
+    let mut at = 0usize;
+    let mut laszip = None;
+    for k in 0..n_vlrs {
+        let (Some(user), Some(id), Some(size)) =
+            (vlrs.get(at + 2..at + 18), le(&vlrs, at + 18, 2), le(&vlrs, at + 20, 2))
+        else {
+            return Err(cut(format!(
+                "variable-length record {k} of {n_vlrs}: it starts past the point data"
+            )));
+        };
+        let body = at + 54;
+        if body + size as usize > vlrs.len() {
+            return Err(cut(format!(
+                "variable-length record {k} of {n_vlrs}: its {size} bytes run past the point data"
+            )));
+        }
+        if user.starts_with(b"laszip encoded") && id == 22204 {
+            laszip = Some((body, size as usize));
+        }
+        at = body + size as usize;
+    }
+    let Some((body, size)) = laszip else {
+        return Err(bad("compressed point format without a LASzip record".into()));
+    };
+    let items = le(&vlrs, body + 32, 2).ok_or_else(|| cut("the LASzip record".into()))?;
+    if 34 + 6 * items as usize > size {
+        return Err(bad(format!("the LASzip record lists {items} items in {size} bytes")));
+    }
+    let mut total = 0u64;
+    for i in 0..items as usize {
+        let item = body + 34 + 6 * i;
+        let (kind, bytes) = (le(&vlrs, item, 2).unwrap_or(0), le(&vlrs, item + 2, 2).unwrap_or(0));
+        if let Some(want) = laszip_item_size(kind)
+            && bytes != want
+        {
+            return Err(bad(format!(
+                "LASzip item {i} (type {kind}) has size {bytes}; the type's size is {want}"
+            )));
+        }
+        total += bytes;
+    }
+    if total != record_len {
+        return Err(bad(format!(
+            "the LASzip items add up to {total} bytes, the point record length is {record_len}"
+        )));
+    }
+    // The chunk table: its offset is the first 8 bytes of the point data.
+    let mut word = [0u8; 8];
+    f.seek(SeekFrom::Start(data_at)).map_err(ErrorKind::Io)?;
+    f.read_exact(&mut word)
+        .map_err(|_| cut("the LAZ chunk table's offset".into()))?;
+    let table = i64::from_le_bytes(word);
+    if table >= 0 && (table as u64) >= data_at + 8 && (table as u64).saturating_add(8) <= len {
+        f.seek(SeekFrom::Start(table as u64)).map_err(ErrorKind::Io)?;
+        f.read_exact(&mut word).map_err(ErrorKind::Io)?;
+        let chunks = u32::from_le_bytes([word[4], word[5], word[6], word[7]]) as u64;
+        if chunks > points.max(1) || chunks > len {
+            return Err(bad(format!(
+                "the LAZ chunk table claims {chunks} chunks for {points} points in {len} bytes"
+            )));
+        }
+    }
+    Ok(Layout {
+        record_len: record_len as usize,
+    })
 }
 
 /// The height ramp at `t` in 0..=1.
@@ -633,6 +818,50 @@ mod tests {
         let (c, _) = read_las(&p, &opts(4)).unwrap();
         let occupied = |q: [f64; 3]| c.occupied([0, 1, 2].map(|a| ((q[a] - c.origin[a]) / c.voxel).floor() as i64));
         crate::testing::check_conservative(&c, occupied, 6, 3);
+    }
+
+    /// The header fields that made the decoders panic or allocate what the
+    /// file declared (issue 38): each is a clear error naming the file and
+    /// the field, before any decoder runs.
+    #[test]
+    fn declared_sizes_are_checked_against_the_file() {
+        let las = tmp("ok.las");
+        let laz = tmp("ok.laz");
+        write_las(&las, &scene()).unwrap();
+        write_las(&laz, &scene()).unwrap();
+        let (plain, zipped) = (std::fs::read(&las).unwrap(), std::fs::read(&laz).unwrap());
+        let u16_at = |b: &mut Vec<u8>, at: usize, v: u16| b[at..at + 2].copy_from_slice(&v.to_le_bytes());
+        let u32_at = |b: &mut Vec<u8>, at: usize, v: u32| b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+        let check = |name: &str, bytes: &[u8], want: &str| {
+            let p = tmp(name);
+            std::fs::write(&p, bytes).unwrap();
+            let e = read_las(&p, &opts(4)).expect_err(name).to_string();
+            assert!(e.contains(name) && e.contains(want), "{name}: {e}");
+        };
+        // The LASzip record's first item made 0xFFFF bytes long.
+        let vlr = zipped.windows(14).position(|w| w == b"laszip encoded").unwrap() - 2;
+        let mut b = zipped.clone();
+        u16_at(&mut b, vlr + 54 + 36, 0xFFFF);
+        check("item.laz", &b, "LASzip item 0");
+        // A chunk table that claims 2^32 - 1 chunks.
+        let data_at = u32::from_le_bytes(zipped[96..100].try_into().unwrap()) as usize;
+        let table = i64::from_le_bytes(zipped[data_at..data_at + 8].try_into().unwrap()) as usize;
+        let mut b = zipped.clone();
+        u32_at(&mut b, table + 4, u32::MAX);
+        check("chunks.laz", &b, "4294967295 chunks");
+        // A point record length of 65535, compressed and not.
+        for (name, src) in [("record.laz", &zipped), ("record.las", &plain)] {
+            let mut b = src.clone();
+            u16_at(&mut b, 105, 0xFFFF);
+            check(name, &b, "65535");
+        }
+        // One point more than the uncompressed file holds.
+        let mut b = plain.clone();
+        let n = u32::from_le_bytes(plain[107..111].try_into().unwrap());
+        u32_at(&mut b, 107, n + 1);
+        check("count.las", &b, &format!("{} points", n + 1));
+        // The files themselves still read.
+        assert!(read_las(&las, &opts(4)).is_ok() && read_las(&laz, &opts(4)).is_ok());
     }
 
     #[test]
