@@ -148,6 +148,7 @@ impl Outputs {
         let files = seen
             .into_iter()
             .map(|(flag, p, id, _)| {
+                crate::cleanup::remove_stale(&id);
                 let name = id.file_name().expect("identity has a file name").to_string_lossy();
                 let n = NEXT.fetch_add(1, Ordering::Relaxed);
                 let tmp = id.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()));
@@ -193,7 +194,7 @@ impl Drop for Outputs {
         for (_, _, tmp) in &self.files {
             if !self.committed {
                 // Best effort: the temporary may not have been written.
-                let _ = std::fs::remove_file(tmp);
+                crate::cleanup::remove_with_inner(tmp);
             }
         }
         // Only now: a signal arriving before the removals still finds the
