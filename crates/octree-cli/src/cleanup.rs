@@ -231,7 +231,11 @@ mod tests {
         remove_stale(&d.join("t.oct"));
         assert_eq!(
             names(&d),
-            [format!(".t.oct.1.0.tmp"), format!(".t.oct.{me}.0.tmp"), "t.oct".into()]
+            [
+                ".t.oct.1.0.tmp".to_string(),
+                format!(".t.oct.{me}.0.tmp"),
+                "t.oct".into()
+            ]
         );
         let _ = std::fs::remove_dir_all(&d);
     }
