@@ -80,7 +80,9 @@ pub enum VoxSelect {
 /// `voxel_size` is one voxel's world edge.
 ///
 /// # Errors
-/// `Io` naming the file; `Format` for bytes `dot_vox` cannot parse or a
+/// `Io` naming the file; `Format` for bytes `dot_vox` cannot parse, a chunk
+/// whose sizes or counts do not fit it (checked before `dot_vox` reads the
+/// file: it would drop a model or change colours without a word), or a
 /// scene graph that is broken (a missing node, a cycle, a bad rotation);
 /// `Options` for a model index past the file's models, several models
 /// without a scene graph and no index, a voxel size that is not finite and
@@ -113,6 +115,7 @@ pub fn parse_vox(bytes: &[u8], select: VoxSelect, voxel_size: f64) -> Result<Vox
             "the file does not start with the magic \"VOX \"".into(),
         ));
     }
+    check_chunks(bytes)?;
     let data = dot_vox::load_bytes(bytes).map_err(|m| ErrorKind::Format(format!("dot_vox: {m}")))?;
     let mut palette = [[128u8; 3]; 256];
     for (p, c) in palette.iter_mut().zip(&data.palette) {
@@ -155,6 +158,142 @@ pub fn parse_vox(bytes: &[u8], select: VoxSelect, voxel_size: f64) -> Result<Vox
         return Err(ErrorKind::Empty(format!("{what} has no voxels")));
     }
     VoxModel::from_placed(&placed, palette, voxel_size)
+}
+
+/// The chunk structure of a `.vox` file checked before `dot_vox` reads it:
+/// every chunk's content and children lie inside its parent, and the
+/// chunks `dot_vox` interprets hold exactly what their counts say (`SIZE` 12
+/// bytes, `XYZI` 4 + 4 per voxel, `RGBA` 1024, the scene graph's
+/// dictionaries, frames, children and models inside their chunk). `dot_vox`
+/// otherwise drops a model or changes colours without a word when a count
+/// or a size is wrong. Each failure names the chunk, its offset and the
+/// count.
+fn check_chunks(bytes: &[u8]) -> Result<(), ErrorKind> {
+    let bad = |m: String| ErrorKind::Format(m);
+    let i32_at = |at: usize| -> Option<i64> {
+        bytes
+            .get(at..at + 4)
+            .map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as i64)
+    };
+    // The chunks in `[at, end)`.
+    fn chunks(bytes: &[u8], mut at: usize, end: usize, i32_at: &dyn Fn(usize) -> Option<i64>) -> Result<(), ErrorKind> {
+        while at < end {
+            let id = bytes.get(at..at + 4).ok_or_else(|| ErrorKind::Truncated {
+                what: format!("the chunk header at byte {at}"),
+            })?;
+            let name = String::from_utf8_lossy(id).into_owned();
+            let (Some(n), Some(m)) = (i32_at(at + 4), i32_at(at + 8)) else {
+                return Err(ErrorKind::Truncated {
+                    what: format!("chunk {name} at byte {at}: its sizes"),
+                });
+            };
+            let body = at + 12;
+            let fits = n >= 0 && m >= 0 && (body as i64 + n + m) <= end as i64;
+            if !fits {
+                return Err(ErrorKind::Format(format!(
+                    "chunk {name} at byte {at} declares {n} content and {m} children bytes; its parent has {} left",
+                    end as i64 - body as i64
+                )));
+            }
+            let (n, m) = (n as usize, m as usize);
+            content(&name, at, &bytes[body..body + n], i32_at, body)?;
+            chunks(bytes, body + n, body + n + m, i32_at)?;
+            at = body + n + m;
+        }
+        Ok(())
+    }
+    // What a chunk's content must hold, for the chunks `dot_vox` reads.
+    fn content(
+        name: &str,
+        at: usize,
+        c: &[u8],
+        i32_at: &dyn Fn(usize) -> Option<i64>,
+        base: usize,
+    ) -> Result<(), ErrorKind> {
+        let wrong = |what: String| ErrorKind::Format(format!("chunk {name} at byte {at}: {what}"));
+        let int = |k: usize| -> Result<i64, ErrorKind> {
+            if k + 4 > c.len() {
+                return Err(wrong(format!(
+                    "it ends before byte {k} of its {} content bytes",
+                    c.len()
+                )));
+            }
+            Ok(i32_at(base + k).expect("inside the content"))
+        };
+        // A count of things each at least `least` bytes long, at `k`.
+        let count = |k: usize, least: usize, what: &str| -> Result<usize, ErrorKind> {
+            let v = int(k)?;
+            if v < 0 || (v as usize).saturating_mul(least) > c.len() - (k + 4) {
+                return Err(wrong(format!("{what} {v} do not fit in {} content bytes", c.len())));
+            }
+            Ok(v as usize)
+        };
+        // A dictionary at `k`; the offset after it.
+        let dict = |mut k: usize| -> Result<usize, ErrorKind> {
+            let pairs = count(k, 8, "dictionary entries")?;
+            k += 4;
+            for _ in 0..2 * pairs {
+                let len = count(k, 1, "string bytes")?;
+                k += 4 + len;
+            }
+            Ok(k)
+        };
+        match name {
+            "SIZE" if c.len() != 12 => Err(wrong(format!("{} bytes, not 12", c.len()))),
+            "XYZI" => {
+                let v = int(0)?;
+                if v < 0 || 4 + 4 * v as usize != c.len() {
+                    return Err(wrong(format!(
+                        "{v} voxels in {} content bytes (4 + 4 a voxel)",
+                        c.len()
+                    )));
+                }
+                Ok(())
+            }
+            "RGBA" if c.len() != 1024 => Err(wrong(format!("{} bytes, not 1024", c.len()))),
+            "nTRN" => {
+                let mut k = dict(4)?;
+                k += 12;
+                let frames = count(k, 4, "frames")?;
+                k += 4;
+                for _ in 0..frames {
+                    k = dict(k)?;
+                }
+                (k <= c.len())
+                    .then_some(())
+                    .ok_or_else(|| wrong("its frames run past it".into()))
+            }
+            "nGRP" => {
+                let k = dict(4)?;
+                let children = count(k, 4, "children")?;
+                (k + 4 + 4 * children <= c.len())
+                    .then_some(())
+                    .ok_or_else(|| wrong("its children run past it".into()))
+            }
+            "nSHP" => {
+                let mut k = dict(4)?;
+                let models = count(k, 8, "models")?;
+                k += 4;
+                for _ in 0..models {
+                    k = dict(k + 4)?;
+                }
+                (k <= c.len())
+                    .then_some(())
+                    .ok_or_else(|| wrong("its models run past it".into()))
+            }
+            "MATL" | "LAYR" => dict(4).map(|_| ()),
+            _ => Ok(()),
+        }
+    }
+    if bytes.len() < 8 {
+        return Err(ErrorKind::Truncated {
+            what: "the file header".into(),
+        });
+    }
+    chunks(bytes, 8, bytes.len(), &i32_at).map_err(|e| match e {
+        ErrorKind::Format(m) => bad(m),
+        e => e,
+    })
 }
 
 /// A rigid placement: `p -> rot * p + shift`, `rot` a signed permutation.
@@ -906,6 +1045,57 @@ mod tests {
         ));
         assert!(rotation("3").is_err() && rotation("x").is_err() && rotation("5").is_err());
         assert!(translation("1 2").is_err() && translation("1 2 99999999999").is_err());
+    }
+
+    /// The counts and sizes that made `dot_vox` drop a model or change
+    /// colours without a word (issue 38), set in the castle fixture: each is
+    /// an error naming the chunk and the count.
+    #[test]
+    fn chunk_counts_are_checked_against_their_chunks() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/data/castle.vox");
+        let good = std::fs::read(root).unwrap();
+        parse_vox(&good, VoxSelect::Scene, 1.0).expect("the fixture reads");
+        // The chunks of MAIN: (id, offset).
+        let mut found = Vec::new();
+        let mut at = 20;
+        while at + 12 <= good.len() {
+            let n = u32::from_le_bytes(good[at + 4..at + 8].try_into().unwrap()) as usize;
+            let m = u32::from_le_bytes(good[at + 8..at + 12].try_into().unwrap()) as usize;
+            found.push((String::from_utf8_lossy(&good[at..at + 4]).into_owned(), at));
+            at += 12 + n + m;
+        }
+        let first = |id: &str| found.iter().find(|(i, _)| i == id).unwrap().1;
+        let set = |at: usize, v: u32| {
+            let mut b = good.clone();
+            b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            b
+        };
+        let trn = first("nTRN");
+        let xyzi = first("XYZI");
+        let rgba = first("RGBA");
+        let shp = first("nSHP");
+        for (what, bytes, want) in [
+            ("dictionary count", set(trn + 12 + 4, u32::MAX), "nTRN"),
+            ("frame count", set(frames_at(&good, trn), u32::MAX), "frames"),
+            ("XYZI count 0", set(xyzi + 12, 0), "0 voxels"),
+            ("RGBA size", set(rgba + 4, u32::MAX), "RGBA"),
+            ("shape's model count", set(shp + 12 + 8, u32::MAX), "nSHP"),
+        ] {
+            let e = parse_vox(&bytes, VoxSelect::Scene, 1.0).expect_err(what);
+            assert!(e_text(&e).contains(want), "{what}: {e:?}");
+        }
+    }
+
+    /// The byte offset of the frame count of the `nTRN` chunk at `trn`:
+    /// after its node id, its dictionary and three ids.
+    fn frames_at(b: &[u8], trn: usize) -> usize {
+        let c = trn + 12;
+        let rd = |k: usize| u32::from_le_bytes(b[c + k..c + k + 4].try_into().unwrap()) as usize;
+        let mut k = 8;
+        for _ in 0..2 * rd(4) {
+            k += 4 + rd(k);
+        }
+        c + k + 12
     }
 
     fn e_text(e: &ErrorKind) -> String {
