@@ -150,6 +150,15 @@ fn read_points(path: &Path, opts: &CloudOptions, layout: Layout) -> Result<(Poin
                 continue;
             }
             let q = [p.x, p.y, p.z];
+            if q.iter().any(|c| c.abs() > MAX_COORD) {
+                return Err(err(ErrorKind::Format(format!(
+                    "point {}: ({:e}, {:e}, {:e}) lies beyond {MAX_COORD:e} world units",
+                    read - 1,
+                    q[0],
+                    q[1],
+                    q[2]
+                ))));
+            }
             if let Some(b) = &opts.world_box
                 && (0..3).any(|a| q[a] < b.min[a] || q[a] > b.max[a])
             {
@@ -199,6 +208,11 @@ fn read_points(path: &Path, opts: &CloudOptions, layout: Layout) -> Result<(Poin
         },
     ))
 }
+
+/// The largest coordinate, scale or offset a LAS file may give, world
+/// units: far beyond any survey (the Earth is 1.3e7 m across), and well
+/// inside what `f64` holds to a fraction of a unit.
+pub const MAX_COORD: f64 = 1e15;
 
 /// What [`check_layout`] read of a file's header.
 #[derive(Clone, Copy, Debug)]
@@ -262,6 +276,22 @@ fn check_layout(path: &Path) -> Result<Layout, ErrorKind> {
         return Err(bad(format!(
             "header size {header_size} and offset to point data {data_at} do not fit a file of {len} bytes"
         )));
+    }
+    // Scales and offsets: a zero scale collapses an axis, a huge one puts
+    // every point past what a frame can hold.
+    let f64_at = |at: usize| f64::from_bits(le(&head, at, 8).unwrap_or(0));
+    for (a, axis) in ["x", "y", "z"].into_iter().enumerate() {
+        let (scale, offset) = (f64_at(131 + 8 * a), f64_at(155 + 8 * a));
+        if !(scale.is_finite() && scale != 0.0 && scale.abs() <= MAX_COORD) {
+            return Err(bad(format!(
+                "{axis} scale factor {scale:e} must be finite, not 0 and at most {MAX_COORD:e}"
+            )));
+        }
+        if !(offset.is_finite() && offset.abs() <= MAX_COORD) {
+            return Err(bad(format!(
+                "{axis} offset {offset:e} must be finite and at most {MAX_COORD:e}"
+            )));
+        }
     }
     let compressed = format & 0xC0 != 0;
     // The smallest record of each point format (0-10) of the LAS 1.4
@@ -860,6 +890,21 @@ mod tests {
         let n = u32::from_le_bytes(plain[107..111].try_into().unwrap());
         u32_at(&mut b, 107, n + 1);
         check("count.las", &b, &format!("{} points", n + 1));
+        // A zero x scale, a 1e300 y scale, a non-finite z offset.
+        for (name, at, v, want) in [
+            ("scale0.las", 131, 0.0, "x scale factor 0"),
+            ("scalebig.las", 139, 1e300, "y scale factor 1e300"),
+            ("offset.las", 171, f64::NAN, "z offset NaN"),
+        ] {
+            let mut b = plain.clone();
+            b[at..at + 8].copy_from_slice(&f64::to_le_bytes(v));
+            check(name, &b, want);
+        }
+        // A point far beyond any survey (scale and offset each allowed).
+        let mut b = plain.clone();
+        b[155..163].copy_from_slice(&f64::to_le_bytes(9e14));
+        b[131..139].copy_from_slice(&f64::to_le_bytes(1e12));
+        check("far.las", &b, "beyond 1e15");
         // The files themselves still read.
         assert!(read_las(&las, &opts(4)).is_ok() && read_las(&laz, &opts(4)).is_ok());
     }
