@@ -54,10 +54,12 @@ fn random_scenes_in_mixed_packets() {
                 trace_packet(path, &tree, &rays, false, &mut hits, &mut stats);
                 for (i, ray) in rays.iter().enumerate() {
                     let mut s = Stats::default();
+                    let single = trace(&tree, ray, &mut s);
+                    assert_eq!(hits[i], single, "{path:?} depth {depth} {form:?} ray {i}: {ray:?}");
                     assert_eq!(
-                        hits[i],
-                        trace(&tree, ray, &mut s),
-                        "{path:?} depth {depth} {form:?} ray {i}: {ray:?}"
+                        hits[i].map(|h| h.t.to_bits()),
+                        single.map(|h| h.t.to_bits()),
+                        "{path:?} depth {depth} {form:?} ray {i}: t's bits"
                     );
                     assert_eq!(stats[i], s, "{path:?} depth {depth} {form:?} ray {i}: counters");
                     compare(ray, reference::trace(&tree, ray), hits[i])

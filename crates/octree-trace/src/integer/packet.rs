@@ -38,7 +38,8 @@ use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
 use super::setup::{POPCOUNT, RANK_MIN, Setup, TAB_LEN, TRI_MASK};
 
-use super::{BRANCH, E, NO_CLIP, make_hit};
+use super::entry::entry_t_lanes;
+use super::{BRANCH, E, NO_CLIP};
 use crate::ray::IndexRay;
 use crate::{Hit, Stats};
 
@@ -511,6 +512,7 @@ fn chunk<V: Wide, L: Lanes>(
         };
         let (hit, visited) = walk::<V, L>(tree.nodes(), setup, base, lanes, root, segs, group, &mut out, stack);
         let visited = visited.lanes();
+        let mut cells = [CellBox::ROOT; PACKET_LANES];
         let mut m = group;
         while m != 0 {
             let l = m.trailing_zeros() as usize;
@@ -518,12 +520,32 @@ fn chunk<V: Wide, L: Lanes>(
             stats[l].nodes_visited += visited[l] as u64;
             if hit & (1 << l) != 0 {
                 stats[l].leaves_tested += 1;
-                let mut cell = CellBox::ROOT;
                 for &c in &out.kids[l][..out.len[l] as usize] {
-                    cell = cell.child(c);
+                    cells[l] = cells[l].child(c);
                 }
-                hits[l] = Some(make_hit(&rays[l], out.leaf[l], out.kind[l], cell));
             }
+        }
+        // The hits' parameters, the packet's lanes side by side.
+        let mut t = [0.0; PACKET_LANES];
+        if V::LANES <= 8 {
+            let (c8, t8) = (
+                cells[..8].try_into().expect("8 lanes"),
+                (&mut t[..8]).try_into().expect("8 lanes"),
+            );
+            entry_t_lanes::<8>(rays, c8, hit as u32, t8);
+        } else {
+            entry_t_lanes::<PACKET_LANES>(rays, &cells, hit as u32, &mut t);
+        }
+        let mut m = hit;
+        while m != 0 {
+            let l = m.trailing_zeros() as usize;
+            m &= m - 1;
+            hits[l] = Some(Hit {
+                leaf: out.leaf[l],
+                kind: out.kind[l],
+                cell: cells[l],
+                t: t[l],
+            });
         }
     }
 }

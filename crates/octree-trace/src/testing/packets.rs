@@ -60,7 +60,9 @@ pub fn packet_trace(tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hi
         trace_packet(path, tree, &lanes, false, &mut hits, &mut got);
         for l in 0..PACKET_LANES {
             assert!(
-                hits[l] == single[l] && got[l] == want[l],
+                hits[l] == single[l]
+                    && hits[l].map(|h| h.t.to_bits()) == single[l].map(|h| h.t.to_bits())
+                    && got[l] == want[l],
                 "{} packet lane {l} of {lanes:?}: {:?} {:?}, the single walk {:?} {:?}",
                 path.name(),
                 hits[l],
