@@ -378,7 +378,15 @@ pub struct FrameContext<'a> {
     /// The packet kernel's path for full tracing ([`Simd::Scalar`]: one
     /// ray at a time through the grid).
     simd: Simd,
+    /// The intensity of every 16-bit normal code ([`Shading::oct16_table`]),
+    /// for frames of at least [`OCT16_TABLE_PIXELS`] pixels.
+    intensities: Option<std::sync::Arc<[f32]>>,
 }
+
+/// Pixels from which a frame makes [`Shading::oct16_table`]: its 65,536
+/// entries cost about what shading that many hits does, so a smaller frame
+/// decodes each hit's normal instead (the colours are the same either way).
+pub const OCT16_TABLE_PIXELS: u64 = 1 << 19;
 
 impl<'a> FrameContext<'a> {
     /// A context. The shading must have passed [`Shading::check`] for `tree`.
@@ -391,6 +399,10 @@ impl<'a> FrameContext<'a> {
             grid: TopGrid::new(tree, GRID_DEPTH),
             colour_per_leaf: shading.colour_per_leaf(tree),
             simd: Simd::active(),
+            intensities: (camera.width() as u64 * camera.height() as u64 >= OCT16_TABLE_PIXELS)
+                .then(|| shading.oct16_table(tree))
+                .flatten()
+                .map(Into::into),
         }
     }
 
@@ -575,9 +587,15 @@ impl<'a> FrameContext<'a> {
                 colour: if self.colour_per_leaf && h.leaf == last.leaf {
                     last.colour
                 } else {
-                    let colour = self
-                        .shading
-                        .shade_leaf(self.tree, h.leaf, h.kind, &h.cell, r.origin(), r.dir());
+                    let colour = self.shading.shade_leaf_in(
+                        self.tree,
+                        h.leaf,
+                        h.kind,
+                        &h.cell,
+                        r.origin(),
+                        r.dir(),
+                        self.intensities.as_deref(),
+                    );
                     if self.colour_per_leaf {
                         *last = Shaded { leaf: h.leaf, colour };
                     }

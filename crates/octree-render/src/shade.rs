@@ -71,6 +71,55 @@ impl Shading {
         Ok(())
     }
 
+    /// The intensity of every 16-bit octahedral normal code under these
+    /// lights, for a tree whose normals are `Oct16` and are what it is
+    /// shaded from (not a precomputed diffuse term): the table
+    /// [`Shading::shade_leaf_in`] reads instead of decoding a normal and
+    /// summing the lights at every hit, the same values bit for bit
+    /// (`Lights::intensity` of `oct_decode` of the code). `None` for other
+    /// trees. 65,536 entries, made on the pool's threads.
+    pub fn oct16_table(&self, tree: &Tree) -> Option<Vec<f32>> {
+        use rayon::prelude::*;
+        let ch = tree.channels();
+        if self.lighting == Lighting::Precomputed && ch.diffuse.is_some() {
+            return None;
+        }
+        let Some(octree_core::Normals::Oct16(_)) = &ch.normal else {
+            return None;
+        };
+        Some(
+            (0..=u16::MAX as u32)
+                .into_par_iter()
+                .map(|c| self.lights.intensity(octree_core::channel::oct_decode(c, 8)))
+                .collect(),
+        )
+    }
+
+    /// [`Shading::shade_leaf`], reading the intensity from `table` (this
+    /// shading's [`Shading::oct16_table`] for `tree`) when there is one:
+    /// the same colour.
+    #[inline]
+    #[allow(clippy::too_many_arguments)] // shade_leaf's arguments and the table.
+    pub fn shade_leaf_in(
+        &self,
+        tree: &Tree,
+        leaf: u32,
+        kind: NodeKind,
+        cell: &CellBox,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        table: Option<&[f32]>,
+    ) -> [u8; 3] {
+        let ch = tree.channels();
+        if let (Some(t), Some(octree_core::Normals::Oct16(codes))) = (table, &ch.normal) {
+            let i = leaf as usize;
+            let base = ch.colour.as_ref().map_or(self.object_colour, |c| c.get(i));
+            let intensity = t[codes[i] as usize];
+            return base.map(|c| channel(c as f32 * intensity));
+        }
+        self.shade_leaf(tree, leaf, kind, cell, origin, dir)
+    }
+
     /// Whether [`Shading::shade_leaf`] on `tree` depends on the leaf alone
     /// (not on its cell or the ray): a stored normal, or the precomputed
     /// diffuse term.
@@ -198,6 +247,64 @@ pub fn entry_face_normal(cell: &CellBox, origin: [f64; 3], dir: [f64; 3]) -> [f3
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every leaf of a sphere with 16-bit normals (and colours) shaded
+    /// through the frame's table is `shade_leaf`'s colour, under several
+    /// lights; the table is made only for such trees.
+    #[test]
+    fn the_oct16_table_shades_as_shade_leaf() {
+        use octree_core::{BuildOptions, ChannelSpec, ColourEncoding, Form, NormalEncoding, Sphere, build};
+        let tree_with = |normal| {
+            let opts = BuildOptions {
+                depth: 6,
+                form: Form::Shell,
+                channels: ChannelSpec {
+                    normal: Some(normal),
+                    colour: Some(ColourEncoding::Rgb8),
+                    ..ChannelSpec::default()
+                },
+                ..BuildOptions::default()
+            };
+            let ball = Sphere {
+                centre: [0.1, -0.2, 0.05],
+                radius: 0.9,
+                colour: [180, 90, 40],
+            };
+            build(&ball, &opts, &|_| {}).unwrap()
+        };
+        let tree = tree_with(NormalEncoding::Oct16);
+        let lights = [
+            Lights::default(),
+            Lights::new(
+                vec![
+                    octree_light::Light::new([0.3, -0.9, 0.2], 0.8).unwrap(),
+                    octree_light::Light::new([-0.5, 0.1, -0.8], 0.45).unwrap(),
+                ],
+                0.05,
+            )
+            .unwrap(),
+        ];
+        let mut checked = 0;
+        for l in lights {
+            let sh = Shading {
+                lights: l,
+                ..Shading::default()
+            };
+            let table = sh.oct16_table(&tree).expect("Oct16 normals get a table");
+            tree.for_each_leaf(|cell, kind, leaf| {
+                let (o, d) = ([1.0, 2.0, 3.0], [0.0, 0.0, 1.0]);
+                let want = sh.shade_leaf(&tree, leaf, kind, &cell, o, d);
+                assert_eq!(sh.shade_leaf_in(&tree, leaf, kind, &cell, o, d, Some(&table)), want);
+                checked += 1;
+            });
+        }
+        assert!(checked > 1000, "{checked} leaves");
+        assert!(
+            Shading::default()
+                .oct16_table(&tree_with(NormalEncoding::Oct32))
+                .is_none()
+        );
+    }
 
     #[test]
     fn channel_equals_round_clamp() {
