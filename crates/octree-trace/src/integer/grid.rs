@@ -54,84 +54,15 @@
 //! instructions were 5,303 M at `D = 3`, 5,063 M at 4 and 5,154 M at 5).
 //!
 //! # Tried
-//! Jumping over empty space: each cell's Chebyshev clearance (a
-//! breadth-first search over the 26 neighbours at build time), and from an
-//! empty cell of clearance `k` a jump of `(k - 1) / max(ceil(du / E),
-//! ceil(dv / E), 1)` layers (every cell passed provably empty): exact, but
-//! on iso512 the frame went 4,897 M -> 5,160 M instructions and 0.47 ->
-//! 0.50 s (the surface fills the grid, so clearances are small and the
-//! byte load per step costs more than the jumps save). Reverted.
+//! Jumping over empty cells by their clearance, a branch-free choice of the
+//! next plane, bricks below the grid (line-walked, enumerated, or as bit
+//! masks three levels above the deepest cells), a tight box per cell, the
+//! first layer by binary search, the walk in two loops: each exact, none
+//! faster; the figures are in `docs/BENCHMARKS.md` (the third to sixth
+//! passes of issue 12's traversal work).
 //!
-//! Choosing the next plane without a branch (the three step flags as
-//! masks, every update a masked add): 0.72 -> 0.82 s for the iso512 frame
-//! (interleaved, fastest of 3, three rounds); the branch is predicted
-//! better than its data suggests, and the masks lengthen every step.
-//! Reverted.
-//!
-//! Bricks below the grid: for every node cell, the `4^3` boxes two levels
-//! down as a second dense array, crossed by the same line walk in the
-//! cell's frame (so a ray enters the tree at depth 6). On iso512 the walk's
-//! node visits fell from 4.87 to 2.65 a pixel, but the bricks' own line
-//! walks (2.2 M entries, each with its two divisions and its steps) cost
-//! what the visits saved: 4,853 M instructions for the frame against 4,910 M for
-//! the same code without bricks, and 0.75 against 0.72 s; the shared walk
-//! (a macro) also made the grid's loop slower than this one (4,910 M
-//! against 4,595 M and 0.72 against 0.66 s: more live state in the loop),
-//! and as a function taking a closure per cell 5,610 M. Reverted; the grid
-//! stays one level.
-//!
-//! Bricks again, crossed without a line walk (2026-12-23, iso512 frame,
-//! callgrind and interleaved timings on a 2-core family-23 EPYC): each node
-//! cell's `4^3` boxes two levels down as a 64-bit occupancy mask, met in
-//! ray order by enumerating the cell's four layers (per layer the run of
-//! `u` and of `v` indices by shifts, the box between two corners by one
-//! cross product, the ties as above), a node among them walked with the
-//! one walk. Exact on every grid suite, node visits 4.87 -> 2.65 a pixel,
-//! but the enumeration's own code took 831 M instructions for its 2.2 M
-//! cell entries (~380 each), what the 2.26 node visits of a missed cell
-//! cost at ~168 a visit: 4,505 M -> 4,683 M instructions for the frame
-//! (4,938 M with the runs' offsets precomputed per ray), 0.71 -> 0.73 s.
-//! Reverted.
-//!
-//! The layer `l0` by a binary search with multiplications instead of the
-//! two 64-bit divisions: 6 % slower over the whole process (paired runs,
-//! median). Reverted.
-//!
-//! The tight box of each node cell's occupied leaves (2026-12-23, iso512
-//! frame, callgrind on a 2-core family-23 EPYC): before a node cell is
-//! walked, its line is tested against the closed box of the cell's occupied
-//! leaves (six cross-multiplied comparisons in the cell's frame, exact and
-//! conservative: a line that meets an occupied leaf meets the box). 43 % of
-//! the 2.2 M cell entries were culled and node visits fell from 4.87 to 4.10
-//! a pixel (the dead ends at depth 4 from 676 K to 40 K), but the test as
-//! written (the box mirrored into the set-up's frame per entry) cost ~77
-//! instructions an entry: the walk's instructions fell by ~181 M and the
-//! grid's own rose by ~170 M, and filling the boxes took ~250 M a frame (a
-//! pass over every leaf). Reverted.
-//!
-//! Bricks at the bottom instead (2026-12-23, same frame and machine): each
-//! node three levels above the deepest cells (iso512: depth 6, 17,997
-//! nodes) with its `8^3` cells as a 512-bit mask (1.15 MB), crossed by this
-//! line walk with `N = 8` from `enter` and, in the exact schedule's resume,
-//! over the whole of `P`'s box at that depth (its cells before `P` are empty
-//! by the premise); a set cell resolved by following its index bits down the
-//! node's children. Node visits a pixel: full tracing 4.87 -> 3.19, the exact
-//! schedule 3.05 -> 1.75. Instructions: full 4,359 M -> 4,449 M, exact
-//! 3,040 M -> 3,203 M, of which filling the masks took 180 M a frame: the
-//! traversal itself -90 M (-2 %) and -17 M. A brick walk cost ~456
-//! instructions (1.28 M of them in the exact frame, ~9 steps each at ~25),
-//! what the two or three octree visits it replaced cost: the octree culls
-//! the empty part of a box by its hierarchy, the line walk steps through
-//! it. Reverted (not run through the suites).
-//!
-//! The walk in two loops, the second once the line is inside the grid on
-//! every axis and testing only the index just stepped for the exit
-//! (2026-12-24): 4,359 M -> 4,304 M instructions for the iso512 frame, and
-//! 1.018 and 1.014 of the time in paired whole-process runs (medians, 12 and
-//! 20 pairs; the pairs ranged 0.80-1.33). Reverted: more code, no time shown.
-//!
-//! Rays that start inside the cube (a clipped start) are traced by
-//! [`super::trace`]; the grid's walk is for the whole line.
+//! Rays that start inside the cube (a clipped start) walk from the root
+//! (`Start::Grid` sends them there); the grid's walk is for the whole line.
 
 use octree_core::{CellBox, Child, MAX_DEPTH, NodeKind, Tree};
 

@@ -9,23 +9,12 @@
 //! (measured under callgrind on the depth-9 sphere of `examples/profile.rs`:
 //! 3,435 instructions per ray before, 3,442 after).
 //!
-//! Where a frame's time goes (callgrind, iso512 tree, issue 12's camera,
-//! 1600x1200, full tracing one ray at a time, per pixel): 2,256 instructions
-//! in `trace`, of which 1,819 in this walk for 9.77 node visits; the state
-//! byte alone is ~92 instructions a visit (`Setup::state_fast`: six ranks,
-//! two table loads, two products, four sign tests). Tried and measured:
-//! - the parent of leaves handled without recursion: -0.2 %, reverted;
-//! - an explicit stack instead of recursion: slower (see [`walk`]);
-//! - packets of eight primary rays sharing node loads and the child loop,
-//!   in scalar code: -6 % on the frame (since replaced by the SIMD packet
-//!   kernel, `packet.rs`, which does each lane's arithmetic side by side);
-//! - the whole build for `x86-64-v3` (AVX2, BMI, popcnt) instead of the
-//!   baseline: full tracing 0.512 -> 0.520 s, exact 0.345 -> 0.340 s, no
-//!   gain worth giving up the baseline for;
-//! - the top of the tree as a dense grid crossed by an exact line walk
-//!   (`grid.rs`), this walk below it: nodes per pixel 9.77 -> 4.87, the
-//!   frame 5,654 M -> 5,063 M instructions and 0.53 -> 0.47 s against the
-//!   packets, kept for full tracing (one ray at a time).
+//! A node visit's cost is mostly its state byte (`Setup::state_fast`: six
+//! ranks, two table loads, two products, four sign tests). Full tracing on
+//! a SIMD path goes through the packet kernel (`packet.rs`) and, one ray at
+//! a time, through the top grid (`grid.rs`) before this walk; what else was
+//! tried here and measured is in `docs/BENCHMARKS.md` (issue 12's traversal
+//! work).
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 use octree_tables::child_order;
