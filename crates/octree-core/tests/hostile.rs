@@ -326,3 +326,60 @@ fn progressive_damage_in_any_level_is_caught_on_open() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A level of another form or frame than the file's other levels (its
+/// header's checksum recomputed, so only the comparison can tell) is an
+/// error on open, whatever depth is read (issue 38: a volume level in a
+/// shell file was accepted).
+#[test]
+fn progressive_levels_of_another_form_or_frame_are_caught_on_open() {
+    let t = build(
+        &Sphere {
+            centre: [0.0; 3],
+            radius: 0.8,
+            colour: [9; 3],
+        },
+        &BuildOptions {
+            depth: 4,
+            form: Form::Shell,
+            ..BuildOptions::default()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    let bytes = t.to_progressive_bytes(ColourFilter::Mean);
+    let dir = std::env::temp_dir().join(format!("octant-hostile-prog-form-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("t.oct");
+    std::fs::write(&p, &bytes).unwrap();
+    let levels = Tree::progressive_levels(&p).unwrap().unwrap();
+    assert!(levels.len() > 2);
+    // Header offsets: the form byte, the frame scale's lowest byte.
+    let form_at = 12;
+    let scale_at = 24;
+    for l in &levels {
+        for (at, what) in [(form_at, "Volume tree"), (scale_at, "another frame")] {
+            let mut b = bytes.clone();
+            let o = l.offset as usize;
+            b[o + at] ^= if at == form_at { 1 } else { 0x01 };
+            let crc = crc32(&b[o..o + OFF_HEADER_CRC]);
+            b[o + OFF_HEADER_CRC..o + HEADER_LEN].copy_from_slice(&crc.to_le_bytes());
+            std::fs::write(&p, &b).unwrap();
+            for d in 0..=4 {
+                let e = Tree::load_to_depth(&p, d).expect_err("a foreign level");
+                assert!(
+                    matches!(e.kind(), ErrorKind::Corrupt { .. }) && e.to_string().contains("level"),
+                    "level {} {what}, depth {d}: {e}",
+                    l.depth
+                );
+            }
+            let e = Tree::load(&p).expect_err("a foreign level");
+            assert!(
+                e.to_string().contains("level"),
+                "level {} {what}, whole file: {e}",
+                l.depth
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -23,6 +23,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
 use super::bytes::crc32;
+use super::v1::HeaderFacts;
 use crate::error::{Error, ErrorKind};
 use crate::frame::MAX_DEPTH;
 use crate::lod::ColourFilter;
@@ -131,15 +132,16 @@ impl Tree {
         // its CRC, and that it records the index's depth and length. Their
         // sections are not read (that would read the whole file); `Tree::load`
         // checks every CRC of every level.
+        f.seek(SeekFrom::Start(level.offset)).map_err(|e| at(Error::from(e)))?;
+        let mut img = vec![0u8; level.len as usize];
+        f.read_exact(&mut img).map_err(|e| at(Error::from(e)))?;
+        let own = check_level_header(&img, level, None).map_err(at)?;
         for l in levels.iter().filter(|l| l.offset != level.offset) {
             let mut head = vec![0u8; (super::v1::HEADER_LEN as u64).min(l.len) as usize];
             f.seek(SeekFrom::Start(l.offset)).map_err(|e| at(Error::from(e)))?;
             f.read_exact(&mut head).map_err(|e| at(Error::from(e)))?;
-            check_level_header(&head, *l).map_err(at)?;
+            check_level_header(&head, *l, Some(own)).map_err(at)?;
         }
-        f.seek(SeekFrom::Start(level.offset)).map_err(|e| at(Error::from(e)))?;
-        let mut img = vec![0u8; level.len as usize];
-        f.read_exact(&mut img).map_err(|e| at(Error::from(e)))?;
         let t = read_level(&img, level).map_err(at)?;
         let index_len = (INDEX_HEADER + ENTRY * levels.len() + 4) as u64;
         Ok((t, index_len + level.len))
@@ -184,11 +186,31 @@ fn read_level(img: &[u8], level: Level) -> Result<Tree, Error> {
 }
 
 /// A level's header (its first bytes, at most [`HEADER_LEN`](super::HEADER_LEN))
-/// checked, and its depth and length equal to the index's. Errors name the
+/// checked, its depth and length equal to the index's, and, given `like`
+/// (another level's facts), its form and frame equal to that level's: every
+/// level of one file is the same tree cut at its depth. Errors name the
 /// level.
-fn check_level_header(head: &[u8], level: Level) -> Result<(), Error> {
+fn check_level_header(head: &[u8], level: Level, like: Option<HeaderFacts>) -> Result<HeaderFacts, Error> {
     let name = format!("level {}", level.depth);
-    let (depth, len) = super::v1::check_header(head).map_err(|e| in_level(e, &name))?;
+    let facts = super::v1::check_header(head).map_err(|e| in_level(e, &name))?;
+    if let Some(l) = like {
+        if facts.form != l.form {
+            return Err(Error::corrupt(
+                name,
+                format!(
+                    "is a {:?} tree where the file's other levels are {:?}",
+                    facts.form, l.form
+                ),
+            ));
+        }
+        if facts.frame != l.frame {
+            return Err(Error::corrupt(
+                name,
+                "has another frame (scale, offset) than the file's other levels",
+            ));
+        }
+    }
+    let (depth, len) = (facts.depth, facts.len);
     if depth != level.depth || len != level.len {
         return Err(Error::corrupt(
             name,
@@ -198,7 +220,7 @@ fn check_level_header(head: &[u8], level: Level) -> Result<(), Error> {
             ),
         ));
     }
-    Ok(())
+    Ok(facts)
 }
 
 /// `e` with the level it is in: a checksum names the level's section.
@@ -226,9 +248,10 @@ pub(crate) fn last_level(bytes: &[u8]) -> Result<Tree, Error> {
     // Every coarser level is checked too (header, lengths, every section's
     // CRC; nothing decompressed), so damage anywhere in the file is found.
     let (last, coarser) = levels.split_last().expect("at least one level");
+    let own = check_level_header(slice(last), *last, None)?;
     for l in coarser {
         let img = slice(l);
-        check_level_header(img, *l)?;
+        check_level_header(img, *l, Some(own))?;
         super::v1::check_crcs(img).map_err(|e| in_level(e, &format!("level {}", l.depth)))?;
     }
     read_level(slice(last), *last)

@@ -26,7 +26,7 @@
 mod read;
 mod write;
 
-pub(crate) use read::{check_crcs, check_header, decode};
+pub(crate) use read::{HeaderFacts, check_crcs, check_header, decode};
 pub(in crate::storage) use write::encode;
 
 use super::bytes::{Reader, crc32};

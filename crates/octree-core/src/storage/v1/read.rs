@@ -24,9 +24,24 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Tree, Error> {
 /// its tree depth and the file length it records. `bytes` may be just the
 /// first [`HEADER_LEN`] bytes (the progressive reader checks every level's
 /// header this way without reading the level).
-pub(crate) fn check_header(bytes: &[u8]) -> Result<(u8, u64), Error> {
+pub(crate) fn check_header(bytes: &[u8]) -> Result<HeaderFacts, Error> {
     let (layout, _, file_len, _) = read_header(bytes)?;
-    Ok((layout.depth, file_len))
+    Ok(HeaderFacts {
+        depth: layout.depth,
+        len: file_len,
+        form: layout.form,
+        frame: (layout.scale.to_bits(), layout.offset.map(f64::to_bits)),
+    })
+}
+
+/// What a checked header says of its image, for comparing the levels of a
+/// progressive file: depth, length, form and frame (scale and offset bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct HeaderFacts {
+    pub(crate) depth: u8,
+    pub(crate) len: u64,
+    pub(crate) form: crate::Form,
+    pub(crate) frame: (u64, [u64; 3]),
 }
 
 /// Check a version-1 image as [`decode`] does but without decompressing
