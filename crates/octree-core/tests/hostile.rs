@@ -361,7 +361,7 @@ fn progressive_levels_of_another_form_or_frame_are_caught_on_open() {
         for (at, what) in [(form_at, "Volume tree"), (scale_at, "another frame")] {
             let mut b = bytes.clone();
             let o = l.offset as usize;
-            b[o + at] ^= if at == form_at { 1 } else { 0x01 };
+            b[o + at] ^= 1;
             let crc = crc32(&b[o..o + OFF_HEADER_CRC]);
             b[o + OFF_HEADER_CRC..o + HEADER_LEN].copy_from_slice(&crc.to_le_bytes());
             std::fs::write(&p, &b).unwrap();
