@@ -4,8 +4,9 @@
 //! Markdown file name, ending in a source or document extension, braces
 //! `{a,b}` expanded and a `:line` suffix dropped) must be a file of the
 //! repository, matched by its path or by the end of one (so a crate's
-//! docs may write `integer/walk.rs`); and nothing may name the workplace
-//! folder outside the repository (`../shared`). Placeholders in capitals
+//! docs may write `integer/walk.rs`); and nothing may point into a folder
+//! beside the clone (`docs/ARCHITECTURE.md`, "The repository explains
+//! itself", says why and which). Placeholders in capitals
 //! (`OUT/peers.md`, `fixtures/scenes/NAME.ron`), C includes and the outputs
 //! a benchmark writes are not paths of the repository and are passed over.
 //! (In the spirit of rust-analyzer's `tidy.rs`.)
@@ -26,6 +27,10 @@ const OUTPUTS: [&str; 3] = ["report.md", "peers.md", "spheres.md"];
 /// them by name and section (`HARD-CASES 2.8`, `DESIGN 6`): such a citation
 /// needs `docs/<NAME>.md` in the repository.
 const NAMED_DOCS: [&str; 4] = ["HARD-CASES", "DESIGN", "STYLE", "SUMMARY"];
+
+/// The folder beside the clone that the project grew up next to, put
+/// together here so that this file does not name it either.
+const OUTSIDE: &str = concat!("..", "/", "sha", "red");
 
 /// This file, whose examples name paths that do not exist.
 const SELF: &str = "xtask/tests/tidy.rs";
@@ -171,8 +176,8 @@ fn docs_and_comments_name_only_files_of_the_repository() {
         };
         let Some(lines) = prose(file, &text) else { continue };
         for (n, line) in lines {
-            if line.contains("../shared") {
-                bad.push(format!("{file}:{n}: names `../shared`, which a clone lacks"));
+            if line.contains(OUTSIDE) {
+                bad.push(format!("{file}:{n}: points into the folder beside the clone, which a clone lacks"));
             }
             for d in named_docs(&line) {
                 checked += 1;
