@@ -177,7 +177,9 @@ fn docs_and_comments_name_only_files_of_the_repository() {
         let Some(lines) = prose(file, &text) else { continue };
         for (n, line) in lines {
             if line.contains(OUTSIDE) {
-                bad.push(format!("{file}:{n}: points into the folder beside the clone, which a clone lacks"));
+                bad.push(format!(
+                    "{file}:{n}: points into the folder beside the clone, which a clone lacks"
+                ));
             }
             for d in named_docs(&line) {
                 checked += 1;

@@ -68,25 +68,37 @@ fn temp_of(name: &str, of: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// Remove `t` and the temporaries the writers made of it
-/// (`.<t's name>.<pid>.<n>.tmp` beside it, this process's).
-pub fn remove_with_inner(t: &Path) {
-    let _ = std::fs::remove_file(t);
-    let (Some(dir), Some(name)) = (t.parent(), t.file_name().and_then(|n| n.to_str())) else {
-        return;
+/// The temporaries of ours for `path` beside it (`.<name>.<pid>.<n>.tmp`):
+/// each one's path and pid. Empty when the folder cannot be read.
+fn temps_of(path: &Path) -> Vec<(PathBuf, u32)> {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
+        return Vec::new();
     };
     let dir = if dir.as_os_str().is_empty() {
         Path::new(".")
     } else {
         dir
     };
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| {
+            let pid = temp_of(e.file_name().to_str()?, name)?;
+            Some((e.path(), pid))
+        })
+        .collect()
+}
+
+/// Remove `t` and the temporaries the writers made of it
+/// (`.<t's name>.<pid>.<n>.tmp` beside it, this process's).
+pub fn remove_with_inner(t: &Path) {
+    let _ = std::fs::remove_file(t);
     let me = std::process::id();
-    for e in entries.flatten() {
-        if let Some(n) = e.file_name().to_str()
-            && temp_of(n, name) == Some(me)
-        {
-            let _ = std::fs::remove_file(e.path());
+    for (p, pid) in temps_of(t) {
+        if pid == me {
+            let _ = std::fs::remove_file(p);
         }
     }
 }
@@ -98,34 +110,15 @@ pub fn remove_stale(target: &Path) {
     if !Path::new("/proc/self").exists() {
         return;
     }
-    let (Some(dir), Some(name)) = (target.parent(), target.file_name().and_then(|n| n.to_str())) else {
-        return;
-    };
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
     let me = std::process::id();
-    for e in entries.flatten() {
-        let Some(n) = e.file_name().to_str().map(str::to_owned) else {
-            continue;
-        };
-        let Some(pid) = temp_of(&n, name) else { continue };
+    for (p, pid) in temps_of(target) {
         if pid != me && !Path::new(&format!("/proc/{pid}")).exists() {
-            // The stale temporary's own inner temporaries carry the same pid.
-            let inner: Vec<PathBuf> = std::fs::read_dir(dir)
-                .into_iter()
-                .flatten()
-                .flatten()
-                .filter(|i| i.file_name().to_str().and_then(|m| temp_of(m, &n)).is_some())
-                .map(|i| i.path())
-                .collect();
-            for i in inner {
-                let _ = std::fs::remove_file(i);
+            // The stale temporary's own inner temporaries (any pid: the
+            // writers of a gone process) go with it.
+            for (inner, _) in temps_of(&p) {
+                let _ = std::fs::remove_file(inner);
             }
-            let _ = std::fs::remove_file(e.path());
+            let _ = std::fs::remove_file(p);
         }
     }
 }
