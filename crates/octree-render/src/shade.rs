@@ -111,13 +111,21 @@ impl Shading {
         table: Option<&[f32]>,
     ) -> [u8; 3] {
         let ch = tree.channels();
-        if let (Some(t), Some(octree_core::Normals::Oct16(codes))) = (table, &ch.normal) {
-            let i = leaf as usize;
-            let base = ch.colour.as_ref().map_or(self.object_colour, |c| c.get(i));
-            let intensity = t[codes[i] as usize];
-            return base.map(|c| channel(c as f32 * intensity));
-        }
-        self.shade_leaf(tree, leaf, kind, cell, origin, dir)
+        let i = leaf as usize;
+        let base = ch.colour.as_ref().map_or(self.object_colour, |c| c.get(i));
+        let intensity = match (self.lighting, &ch.diffuse, table, &ch.normal) {
+            (Lighting::Precomputed, Some(d), _, _) => d[i] as f32 / 255.0,
+            // The table is `oct16_table`'s: `intensity` of each code's normal.
+            (_, _, Some(t), Some(octree_core::Normals::Oct16(codes))) => t[codes[i] as usize],
+            _ => {
+                let n = match &ch.normal {
+                    Some(nm) => nm.get(i),
+                    None => unstored_normal(kind, cell, origin, dir),
+                };
+                self.lights.intensity(n)
+            }
+        };
+        base.map(|c| channel(c as f32 * intensity))
     }
 
     /// Whether [`Shading::shade_leaf`] on `tree` depends on the leaf alone
@@ -141,20 +149,7 @@ impl Shading {
         origin: [f64; 3],
         dir: [f64; 3],
     ) -> [u8; 3] {
-        let ch = tree.channels();
-        let i = leaf as usize;
-        let base = ch.colour.as_ref().map_or(self.object_colour, |c| c.get(i));
-        let intensity = match (self.lighting, &ch.diffuse) {
-            (Lighting::Precomputed, Some(d)) => d[i] as f32 / 255.0,
-            _ => {
-                let n = match &ch.normal {
-                    Some(nm) => nm.get(i),
-                    None => unstored_normal(kind, cell, origin, dir),
-                };
-                self.lights.intensity(n)
-            }
-        };
-        base.map(|c| channel(c as f32 * intensity))
+        self.shade_leaf_in(tree, leaf, kind, cell, origin, dir, None)
     }
 }
 

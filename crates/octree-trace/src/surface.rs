@@ -86,10 +86,25 @@ impl<'a> Refine<'a> {
 impl LeafFilter for Refine<'_> {
     #[inline]
     fn accept(&mut self, leaf: u32, _kind: NodeKind, cell: CellBox) -> bool {
-        let Some(p) = LeafPlane::of(self.surfaces, self.normals, leaf, cell) else {
-            self.t = None;
-            return true;
-        };
+        match self.plane(leaf, cell) {
+            None => self.take_without_plane(),
+            Some(p) => self.take(&p),
+        }
+    }
+}
+
+impl Refine<'_> {
+    /// Leaf `leaf`'s plane in `cell`, decoded (`None`: it has none). The
+    /// same for every ray: a packet's lanes decode it once.
+    #[inline(always)]
+    pub(crate) fn plane(&self, leaf: u32, cell: CellBox) -> Option<LeafPlane> {
+        LeafPlane::of(self.surfaces, self.normals, leaf, cell)
+    }
+
+    /// Whether this ray takes the leaf whose plane is `p`; its `t` is
+    /// recorded, a rejection counted.
+    #[inline(always)]
+    pub(crate) fn take(&mut self, p: &LeafPlane) -> bool {
         let (take, t) = p.test(self.origin, self.dir, self.inv, self.near, self.t_min);
         if take {
             self.t = Some(t);
@@ -97,6 +112,13 @@ impl LeafFilter for Refine<'_> {
             self.rejected += 1;
         }
         take
+    }
+
+    /// A leaf without a plane is the hit at its entry.
+    #[inline(always)]
+    pub(crate) fn take_without_plane(&mut self) -> bool {
+        self.t = None;
+        true
     }
 }
 
@@ -168,132 +190,6 @@ impl LeafPlane {
             return (false, t0);
         }
         (true, (t0 + (t1 - t0) * (s0 / (s0 - s1))).clamp(t0, t1))
-    }
-}
-
-/// The surface tests of up to [`RUN`] rays of one call of the packet
-/// kernel, their rays' data in arrays; a leaf's plane is decoded once for
-/// all the lanes of a packet that meet it ([`Run::accept_lanes`]).
-pub(crate) struct Run<'a> {
-    surfaces: &'a Surfaces,
-    normals: &'a Normals,
-    /// Whether ray `i` carries a test (`false`: every leaf is its hit).
-    pub(crate) on: [bool; RUN],
-    o: [[f64; RUN]; 3],
-    d: [[f64; RUN]; 3],
-    inv: [[f64; RUN]; 3],
-    near: [[f64; RUN]; 3],
-    t_min: [f64; RUN],
-    /// The accepted leaf's refined parameter, when it had a plane.
-    pub(crate) t: [Option<f64>; RUN],
-}
-
-/// Rays in one [`Run`].
-pub(crate) const RUN: usize = 64;
-
-impl<'a> Run<'a> {
-    /// The tests of `rays` (at most [`RUN`]) on `tree`'s planes; `None`
-    /// when the tree has no surface channel.
-    pub(crate) fn new(tree: &'a Tree, rays: &[IndexRay]) -> Option<Run<'a>> {
-        assert!(rays.len() <= RUN, "a run holds at most {RUN} rays");
-        let ch = tree.channels();
-        let (surfaces, normals) = (ch.surface.as_ref()?, ch.normal.as_ref()?);
-        let mut r = Run {
-            surfaces,
-            normals,
-            on: [false; RUN],
-            o: [[0.0; RUN]; 3],
-            d: [[0.0; RUN]; 3],
-            inv: [[0.0; RUN]; 3],
-            near: [[0.0; RUN]; 3],
-            t_min: [0.0; RUN],
-            t: [None; RUN],
-        };
-        for (i, ray) in rays.iter().enumerate() {
-            let f = Refine::new(tree, ray).expect("the tree has the channel");
-            r.on[i] = true;
-            for a in 0..3 {
-                r.o[a][i] = f.origin[a];
-                r.d[a][i] = f.dir[a];
-                r.inv[a][i] = f.inv[a];
-                r.near[a][i] = f.near[a];
-            }
-            r.t_min[i] = f.t_min;
-        }
-        Some(r)
-    }
-
-    /// Ray `i`'s test as a [`LeafFilter`] (for its walk alone).
-    pub(crate) fn lane(&mut self, i: usize) -> RunLane<'_, 'a> {
-        RunLane { run: self, i }
-    }
-
-    /// The rays `base + l` for the lanes `l` of `crossing` that take `leaf`
-    /// (in `cell`), as lane bits; each ray's refined `t` recorded. The
-    /// leaf's plane is decoded once, then [`LeafPlane::test`] runs lane by
-    /// lane (all sixteen side by side, whether they meet the leaf or not,
-    /// measured slower in four interleaved rounds).
-    #[inline(always)]
-    pub(crate) fn accept_lanes(&mut self, base: usize, crossing: u32, leaf: u32, cell: CellBox) -> u32 {
-        let Some(p) = LeafPlane::of(self.surfaces, self.normals, leaf, cell) else {
-            let mut m = crossing;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
-                self.t[base + l] = None;
-            }
-            return crossing;
-        };
-        let mut taken = 0u32;
-        let mut m = crossing;
-        while m != 0 {
-            let l = m.trailing_zeros() as usize;
-            m &= m - 1;
-            let i = base + l;
-            if !self.on[i] {
-                taken |= 1 << l;
-                continue;
-            }
-            let o = [self.o[0][i], self.o[1][i], self.o[2][i]];
-            let d = [self.d[0][i], self.d[1][i], self.d[2][i]];
-            let inv = [self.inv[0][i], self.inv[1][i], self.inv[2][i]];
-            let near = [self.near[0][i], self.near[1][i], self.near[2][i]];
-            let (take, t) = p.test(o, d, inv, near, self.t_min[i]);
-            if take {
-                taken |= 1 << l;
-                self.t[i] = Some(t);
-            }
-        }
-        taken
-    }
-}
-
-/// One ray of a [`Run`] as a [`LeafFilter`].
-pub(crate) struct RunLane<'r, 'a> {
-    run: &'r mut Run<'a>,
-    i: usize,
-}
-
-impl LeafFilter for RunLane<'_, '_> {
-    #[inline]
-    fn accept(&mut self, leaf: u32, _kind: NodeKind, cell: CellBox) -> bool {
-        let (r, i) = (&mut *self.run, self.i);
-        if !r.on[i] {
-            return true;
-        }
-        let Some(p) = LeafPlane::of(r.surfaces, r.normals, leaf, cell) else {
-            r.t[i] = None;
-            return true;
-        };
-        let o = [r.o[0][i], r.o[1][i], r.o[2][i]];
-        let d = [r.d[0][i], r.d[1][i], r.d[2][i]];
-        let inv = [r.inv[0][i], r.inv[1][i], r.inv[2][i]];
-        let near = [r.near[0][i], r.near[1][i], r.near[2][i]];
-        let (take, t) = p.test(o, d, inv, near, r.t_min[i]);
-        if take {
-            r.t[i] = Some(t);
-        }
-        take
     }
 }
 

@@ -15,7 +15,7 @@ use octree_core::{CellBox, NodeKind, Tree};
 use super::packet::{Lanes, Mask, Plain};
 use super::walk::First;
 use super::{Filtered, LeafFilter, Resume, TopGrid, simd};
-use crate::surface::{RUN, Refine, Run};
+use crate::surface::Refine;
 use crate::{Hit, IndexRay, Path, Simd, Stats};
 
 /// Where a walk starts.
@@ -185,35 +185,64 @@ pub fn trace_packet(
         simd::packets(simd, tree, rays, &mut Plain, hits, stats);
         return;
     }
-    for ((rays, hits), stats) in rays.chunks(RUN).zip(hits.chunks_mut(RUN)).zip(stats.chunks_mut(RUN)) {
-        let mut lanes = Surfaces(Run::new(tree, rays).expect("the tree has the channel"));
+    for ((rays, hits), stats) in rays
+        .chunks(SURFACE_RUN)
+        .zip(hits.chunks_mut(SURFACE_RUN))
+        .zip(stats.chunks_mut(SURFACE_RUN))
+    {
+        let mut lanes = Surfaces(std::array::from_fn(|i| rays.get(i).and_then(|r| Refine::new(tree, r))));
         simd::packets(simd, tree, rays, &mut lanes, hits, stats);
-        for (h, t) in hits.iter_mut().zip(&lanes.0.t) {
-            if let (Some(hit), Some(t)) = (h.as_mut(), t) {
-                hit.t = *t;
+        for (h, r) in hits.iter_mut().zip(&lanes.0) {
+            if let (Some(hit), Some(r)) = (*h, r) {
+                *h = Some(r.apply(hit));
             }
         }
     }
 }
 
-/// The surface tests of one run of rays (a multiple of every path's lanes,
-/// so the packets are the ones a single call forms), the test of a leaf run
-/// for a packet's lanes side by side.
-struct Surfaces<'t>(Run<'t>);
+/// Rays per call of the kernel when each ray carries a surface test: a
+/// multiple of every path's lanes, so the packets are the ones a single
+/// call forms.
+const SURFACE_RUN: usize = 64;
+
+/// The surface tests of one run of rays, one per ray (`None` only past the
+/// run's rays: the tree has the channel).
+struct Surfaces<'t>([Option<Refine<'t>>; SURFACE_RUN]);
 
 impl Lanes for Surfaces<'_> {
     const TESTS_LEAVES: bool = true;
     #[inline(always)]
     fn accept(&mut self, i: usize, leaf: u32, kind: NodeKind, cell: CellBox) -> bool {
-        self.0.lane(i).accept(leaf, kind, cell)
+        self.0[i].as_mut().is_none_or(|r| r.accept(leaf, kind, cell))
     }
+    /// The leaf's plane decoded once for the packet, then each crossing
+    /// lane's own test.
     #[inline(always)]
     fn accept_lanes(&mut self, base: usize, crossing: Mask, leaf: u32, _kind: NodeKind, cell: CellBox) -> Mask {
-        self.0.accept_lanes(base, crossing as u32, leaf, cell) as Mask
+        let first = base + crossing.trailing_zeros() as usize;
+        let plane = self.0[first].as_ref().and_then(|r| r.plane(leaf, cell));
+        let mut taken = crossing;
+        let mut m = crossing;
+        while m != 0 {
+            let l = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let Some(r) = self.0[base + l].as_mut() else { continue };
+            let take = match &plane {
+                None => r.take_without_plane(),
+                Some(p) => r.take(p),
+            };
+            if !take {
+                taken &= !(1 << l);
+            }
+        }
+        taken
     }
     fn alone(&mut self, i: usize, tree: &Tree, ray: &IndexRay, stats: &mut Stats) -> Option<Hit> {
-        // Not applied here: the caller applies every ray's refinement.
-        super::from_root(tree, ray, Filtered(&mut self.0.lane(i)), None, stats)
+        match self.0[i].as_mut() {
+            None => super::from_root(tree, ray, First, None, stats),
+            // Not applied here: the caller applies every lane's refinement.
+            Some(r) => super::from_root(tree, ray, Filtered(r), None, stats),
+        }
     }
 }
 
