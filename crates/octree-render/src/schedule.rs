@@ -383,9 +383,10 @@ pub struct FrameContext<'a> {
     intensities: Option<std::sync::Arc<[f32]>>,
 }
 
-/// Pixels from which a frame makes [`Shading::oct16_table`]: its 65,536
-/// entries cost about what shading that many hits does, so a smaller frame
-/// decodes each hit's normal instead (the colours are the same either way).
+/// Pixels from which a frame makes [`Shading::oct16_table`] (65,536 normal
+/// decodes and light sums, paid inside the frame); a smaller frame has too
+/// few hits to repay it and decodes each hit's normal instead. The colours
+/// are the same either way; the threshold only moves time.
 pub const OCT16_TABLE_PIXELS: u64 = 1 << 19;
 
 impl<'a> FrameContext<'a> {

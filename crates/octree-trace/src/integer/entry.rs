@@ -21,46 +21,20 @@ pub(super) fn make_hit(ray: &IndexRay, leaf: u32, kind: NodeKind, cell: CellBox)
 /// clamped to the ray's start, turned into `t` (`IndexRay::t_at_main`).
 /// Only this conversion rounds.
 pub(crate) fn entry_t(ray: &IndexRay, cell: CellBox) -> f64 {
-    let m = ray.main();
-    let (lower, upper) = ray.planes();
-    let positive = ray.positive();
-    let lo = cell.origin();
-    let edge = (cell.edge() as i64) << FRAC_BITS;
-    let tick = |axis: usize| (lo[axis] as i64) << FRAC_BITS;
-    // Travelling towards +main the entry is the latest of the slabs'
-    // entries, towards -main the earliest of their far ends.
-    let mut at = if positive { tick(m) } else { tick(m) + edge } as f64;
-    for (k, axis) in other_axes(m).into_iter().enumerate() {
-        let d = upper[k] - lower[k];
-        if d == 0 {
-            continue;
-        }
-        // The plane the line meets first along the direction of travel.
-        let plane = if (d > 0) == positive {
-            tick(axis)
-        } else {
-            tick(axis) + edge
-        };
-        let mk = (plane - lower[k]) as f64 * ROOT_TICKS as f64 / d as f64;
-        at = if positive { at.max(mk) } else { at.min(mk) };
-    }
-    match ray.start() {
-        // The start is where the ray begins: t = 0 for a ray made from an
-        // origin, later for a ray clipped by coherence.
-        Some(s) => {
-            let s = s as f64;
-            let at = if positive { at.max(s) } else { at.min(s) };
-            ray.t_at_main(at).max(0.0)
-        }
-        None => ray.t_at_main(at),
-    }
+    // One lane of the packets' form: one implementation, so a lane's `t` and
+    // a single trace's are the same bits by construction.
+    let mut t = [0.0];
+    entry_t_lanes::<1>(std::slice::from_ref(ray), &[cell], 1, &mut t);
+    t[0]
 }
 
 /// [`entry_t`] of `rays[l]` in `cells[l]` for every lane `l` of `lanes`, all
 /// of one set-up (one main axis and direction of travel), written lane by
 /// lane over arrays so that a packet's divisions run side by side in the
-/// kernel's vector registers: the same operations in the same order as
-/// [`entry_t`], so the same bits (tested through every packet suite).
+/// kernel's vector registers. Per lane: the entry is the latest of the
+/// slabs' entries travelling towards `+main` (the earliest of their far
+/// ends towards `-main`), clamped to the ray's start, turned into `t`
+/// (`IndexRay::t_at_main`).
 #[inline(always)]
 pub(super) fn entry_t_lanes<const L: usize>(rays: &[IndexRay], cells: &[CellBox; L], lanes: u32, t: &mut [f64; L]) {
     let Some(first) = (0..L).find(|&l| lanes & (1 << l) != 0) else {

@@ -31,8 +31,8 @@
 //! every gather stays inside the padded tables.
 //!
 //! Rays that the kernel does not take (a start inside the cube, a set-up
-//! other than the packet's, a root that is not a node) are traced alone
-//! with [`super::trace`]: the same answer.
+//! other than the packet's, a root that is not a node) are traced alone,
+//! each by its own query (`Lanes::alone`): the same answer.
 
 use octree_core::{CellBox, Child, Node, NodeKind, Tree};
 
